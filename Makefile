@@ -1,0 +1,54 @@
+# `make run` and `make test` do all the set-up on a fresh Debian machine with Python 3.11:
+# system libraries through apt-get (only when missing, only as root), a venv in .venv, the
+# project installed editable with its test extras. The stamp file keeps repeat runs fast.
+
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+# EGL/OSMesa for MuJoCo offscreen rendering, libusb for pyrealsense2, Chromium for the
+# dashboard tests, PostgreSQL for the database tests.
+SYSTEM_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 libusb-1.0-0 chromium postgresql
+
+export MUJOCO_GL ?= egl
+export MESA_SHADER_CACHE_DIR ?= $(CURDIR)/data/mesa-shader-cache
+
+.PHONY: run test lint sysdeps clean
+
+run: $(STAMP)
+	$(BIN)/vlmpc skills show paper
+
+test: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
+	$(BIN)/pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check . && $(BIN)/ruff format --check . && $(BIN)/mypy
+
+sysdeps:
+	@missing=""; for p in $(SYSTEM_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing system packages:$$missing"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing; \
+	  else \
+	    echo "missing system packages:$$missing (run as root, or install them with apt-get)"; \
+	  fi; \
+	fi
+
+$(STAMP): pyproject.toml
+	$(MAKE) sysdeps
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -q --disable-pip-version-check -e '.[dev]'
+	# Unitree's compiled binding is a test peer for the Go1 codec; its metadata pins
+	# dependencies it does not need, hence --no-deps.
+	$(BIN)/pip install -q --disable-pip-version-check --no-deps unitree-legged-sdk==3.8.20231105
+	touch $(STAMP)
+
+clean:
+	rm -rf $(VENV) .mypy_cache .pytest_cache .ruff_cache

@@ -1,0 +1,130 @@
+"""The skill table: skill + magnitude -> the low-level command held for a duration.
+
+The table is data (TOML), not code. Two presets ship with vlmpc: `paper` (the Appendix table)
+and `authors` (Backward and turns with a lowered body, as the authors' robot code ran them).
+Users pass their own file by path. Validation errors name the field and the problem.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from vlmpc_types import Gait, Magnitude, Skill, SkillCommand
+
+PRESETS = ("paper", "authors")
+DEFAULT_PRESET = "paper"
+
+PerMagnitude = float | dict[Magnitude, float]
+
+
+class SkillTableError(ValueError):
+    """A skill table file that cannot be used; the message names the field."""
+
+
+class _SkillSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=False)
+
+    vx: PerMagnitude
+    vy: PerMagnitude = 0.0
+    yaw_speed: PerMagnitude = 0.0
+    gait: Gait = Gait.TROT
+    body_height: PerMagnitude = 0.0
+    duration: PerMagnitude
+
+    @field_validator("vx", "vy", "yaw_speed", "body_height", "duration")
+    @classmethod
+    def _all_magnitudes(cls, value: PerMagnitude) -> PerMagnitude:
+        if isinstance(value, dict):
+            missing = [m.value for m in Magnitude if m not in value]
+            if missing:
+                raise ValueError(f"missing magnitudes {missing}")
+        return value
+
+    @field_validator("duration")
+    @classmethod
+    def _positive_duration(cls, value: PerMagnitude) -> PerMagnitude:
+        values = value.values() if isinstance(value, dict) else [value]
+        if any(v <= 0 or v > 60 for v in values):
+            raise ValueError("durations must be > 0 and <= 60 seconds")
+        return value
+
+    def at(self, name: str, magnitude: Magnitude) -> float:
+        value: PerMagnitude = getattr(self, name)
+        return float(value[magnitude] if isinstance(value, dict) else value)
+
+
+class _SkillTableFile(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(min_length=1)
+    description: str = ""
+    skills: dict[Skill, _SkillSpec]
+
+    @field_validator("skills")
+    @classmethod
+    def _every_skill(cls, value: dict[Skill, _SkillSpec]) -> dict[Skill, _SkillSpec]:
+        missing = [s.value for s in Skill if s not in value]
+        if missing:
+            raise ValueError(f"missing skills {missing}")
+        return value
+
+
+@dataclass(frozen=True, slots=True)
+class SkillTable:
+    """A validated table; `command(skill, magnitude)` gives the command to execute."""
+
+    name: str
+    description: str
+    commands: dict[tuple[Skill, Magnitude], SkillCommand]
+
+    def command(self, skill: Skill, magnitude: Magnitude) -> SkillCommand:
+        return self.commands[(skill, magnitude)]
+
+    @classmethod
+    def from_mapping(cls, data: object, source: str = "<data>") -> SkillTable:
+        try:
+            parsed = _SkillTableFile.model_validate(data)
+        except ValidationError as exc:
+            problems = "; ".join(
+                f"{'.'.join(str(p) for p in err['loc'])}: {err['msg']}" for err in exc.errors()
+            )
+            raise SkillTableError(f"{source}: {problems}") from exc
+        commands = {
+            (skill, magnitude): SkillCommand(
+                skill=skill,
+                magnitude=magnitude,
+                vx=spec.at("vx", magnitude),
+                vy=spec.at("vy", magnitude),
+                yaw_speed=spec.at("yaw_speed", magnitude),
+                gait=spec.gait,
+                body_height=spec.at("body_height", magnitude),
+                duration=spec.at("duration", magnitude),
+            )
+            for skill, spec in parsed.skills.items()
+            for magnitude in Magnitude
+        }
+        return cls(name=parsed.name, description=parsed.description, commands=commands)
+
+
+def load_skill_table(name_or_path: str | Path = DEFAULT_PRESET) -> SkillTable:
+    """Load a shipped preset by name (`paper`, `authors`) or a user's TOML file by path."""
+    if isinstance(name_or_path, str) and name_or_path in PRESETS:
+        resource = resources.files("planner") / "data" / "skills" / f"{name_or_path}.toml"
+        text, source = resource.read_text(encoding="utf-8"), f"preset {name_or_path!r}"
+    else:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise SkillTableError(
+                f"skill table {str(path)!r} is neither a preset {list(PRESETS)} nor a file"
+            )
+        text, source = path.read_text(encoding="utf-8"), str(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SkillTableError(f"{source}: not valid TOML: {exc}") from exc
+    return SkillTable.from_mapping(data, source)

@@ -1,0 +1,73 @@
+"""The one seam every backend implements: sim, Go1 and emulator look alike to the runner."""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+from types import TracebackType
+from typing import Any, Self
+
+from vlmpc_types import ExecutionResult, Observation, SkillCommand
+
+
+@dataclass(frozen=True, slots=True)
+class RobotState:
+    """A health/state snapshot for dashboards and health checks."""
+
+    connected: bool
+    moving: bool
+    detail: dict[str, Any] = field(default_factory=dict)
+
+
+class Robot(abc.ABC):
+    """An asynchronous robot backend.
+
+    Contract:
+    - `connect()` before use, `close()` after; both idempotent; `async with` does both.
+    - `execute(command)` runs one skill for its duration and returns what was applied. If the
+      awaiting task is cancelled the robot is stopped before the cancellation propagates.
+    - `stop()` is always safe (also before connect or after close) and leaves the robot
+      standing still; `estop()` goes further (damping on a real Go1).
+    - `observe()` returns the current camera frame(s) and pose.
+    """
+
+    name: str = "robot"
+    #: True for backends that move a physical robot (one active episode at a time).
+    physical: bool = False
+
+    @abc.abstractmethod
+    async def connect(self) -> None: ...
+
+    @abc.abstractmethod
+    async def close(self) -> None: ...
+
+    @abc.abstractmethod
+    async def execute(self, command: SkillCommand) -> ExecutionResult: ...
+
+    @abc.abstractmethod
+    async def stop(self) -> None: ...
+
+    async def estop(self) -> None:
+        """Emergency stop; backends without damping treat it as stop()."""
+        await self.stop()
+
+    @abc.abstractmethod
+    async def observe(self) -> Observation: ...
+
+    @abc.abstractmethod
+    def state(self) -> RobotState: ...
+
+    async def __aenter__(self) -> Self:
+        await self.connect()
+        return self
+
+    async def __aexit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        try:
+            await self.stop()
+        finally:
+            await self.close()

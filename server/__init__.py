@@ -1,0 +1,1 @@
+"""The vlmpc service: episode runner, event bus, REST + WebSocket API, persistence, CLI."""

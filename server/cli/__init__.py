@@ -1,0 +1,1 @@
+"""The `vlmpc` command line; `main.app` is the console entry point."""
