@@ -103,6 +103,25 @@ class Pose:
 
 
 @dataclass(frozen=True, slots=True)
+class CameraIntrinsics:
+    """Pinhole intrinsics of the image in pixels, and where the camera sits on the robot.
+
+    `height` is the optical centre above the ground under the robot (metres) and `pitch` the
+    downward tilt (radians, positive looks down) at the moment of capture, when known: a real Go1
+    knows both from its mount and its commanded body height.
+    """
+
+    width: int
+    height_px: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    height: float | None = None
+    pitch: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
 class Observation:
     """What a backend sees at one decision point.
 
@@ -116,6 +135,7 @@ class Observation:
     step: int = 0
     depth: npt.NDArray[np.float32] | None = None
     pose: Pose | None = None
+    intrinsics: CameraIntrinsics | None = None
     extras: dict[str, Any] = field(default_factory=dict)
 
 
@@ -139,6 +159,7 @@ class ExecutionResult:
 
 
 __all__ = [
+    "CameraIntrinsics",
     "ExecutionResult",
     "Gait",
     "Magnitude",
