@@ -1,0 +1,1 @@
+"""Unitree Go1 over high-level UDP: codec, UDP client, driver and the `Go1Robot` backend."""

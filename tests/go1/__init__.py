@@ -1,0 +1,1 @@
+"""Go1 codec, driver and emulator tests."""
