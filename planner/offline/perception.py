@@ -1,0 +1,259 @@
+"""What is ahead, judged from one depth + colour frame: free path, step, overhang, wall, the toy.
+
+Depth pixels are lifted into the robot's frame (x forward, y left, z up from the ground under
+the robot) with the camera's intrinsics, height and pitch, and binned into a top-down grid that
+counts, per cell, points in three height bands: low (a step the Climb gait gets over), middle
+(too tall to climb, too low to crawl under) and high (under the walking body's top, above the
+crouched body). A corridor as wide as the body is then swept along a fan of headings; the first
+cells that block walking, and the bands they hold, say what kind of obstacle that heading meets.
+The red toy is an HSV colour blob: its bearing from the pixel column, its distance from depth.
+
+Only the observation's rgb, depth, intrinsics are read; no ground truth.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from planner.offline.settings import OfflineSettings
+from vlmpc_types import CameraIntrinsics
+
+FloatArray = npt.NDArray[np.float32]
+
+#: reference image area the goal's minimum pixel count is given for (320x240)
+_REFERENCE_AREA = 320 * 240
+#: nearer than this, a depth return means the lens is covered or pressed against something
+_OBSCURED_DEPTH = 0.12
+#: share of the frame that must be that near for the camera to count as obscured
+_OBSCURED_SHARE = 0.6
+
+
+class ObstacleKind(enum.StrEnum):
+    """What a heading's corridor meets first."""
+
+    NONE = "free"
+    CLIMBABLE = "climbable"
+    OVERHANG = "overhang"
+    LOW_OVERHANG = "low overhang"
+    BLOCKED = "blocked"
+
+
+@dataclass(frozen=True, slots=True)
+class PathReport:
+    """One heading's corridor: how far it is free and what stops it.
+
+    `heading` is radians from straight ahead (positive left). `distance` is to the first cell
+    that blocks walking (or how far the corridor was seen when nothing does). `top` is the
+    highest point of that obstacle below the walking clearance, `underside` its lowest point.
+    """
+
+    heading: float
+    distance: float
+    kind: ObstacleKind
+    top: float = 0.0
+    underside: float = 0.0
+    seen: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class GoalSighting:
+    """The red toy in the image: bearing (rad, positive left), distance (m) when depth knows."""
+
+    bearing: float
+    distance: float | None
+    pixels: int
+    share: float
+
+
+@dataclass(frozen=True, slots=True)
+class Scene:
+    """The judgement of one frame."""
+
+    paths: tuple[PathReport, ...]
+    goal: GoalSighting | None
+    has_depth: bool
+    obscured: bool
+
+    @property
+    def ahead(self) -> PathReport:
+        """The corridor straight ahead (the scan's middle heading)."""
+        return self.paths[len(self.paths) // 2]
+
+    def toward(self, heading: float) -> PathReport:
+        """The scanned corridor nearest to `heading`."""
+        return min(self.paths, key=lambda p: abs(p.heading - heading))
+
+
+def camera_model(
+    intrinsics: CameraIntrinsics | None, shape: tuple[int, int], settings: OfflineSettings
+) -> tuple[float, float, float, float, float, float]:
+    """(fx, fy, cx, cy, height, pitch) for an image of `shape`, scaled when sizes differ."""
+    rows, cols = shape
+    if intrinsics is None:
+        fx = (cols / 2) / math.tan(settings.camera_hfov / 2)
+        return fx, fx, (cols - 1) / 2, (rows - 1) / 2, settings.camera_height, 0.0
+    sx, sy = cols / intrinsics.width, rows / intrinsics.height_px
+    height = intrinsics.height if intrinsics.height is not None else settings.camera_height
+    return (
+        intrinsics.fx * sx,
+        intrinsics.fy * sy,
+        intrinsics.cx * sx,
+        intrinsics.cy * sy,
+        height,
+        intrinsics.pitch,
+    )
+
+
+class Perception:
+    """Turns frames into `Scene`s; holds the grid geometry so each frame only bins points."""
+
+    def __init__(self, settings: OfflineSettings) -> None:
+        self.settings = settings
+        s = settings
+        self._nx = math.ceil(s.max_range / s.cell_size)
+        self._half_ny = math.ceil(s.max_range * 0.8 / s.cell_size)
+        self._ny = 2 * self._half_ny
+        xs = (np.arange(self._nx, dtype=np.float32) + 0.5) * s.cell_size
+        ys = (np.arange(self._ny, dtype=np.float32) - self._half_ny + 0.5) * s.cell_size
+        grid_x, grid_y = np.meshgrid(xs, ys, indexing="ij")
+        self.headings = np.linspace(-s.scan_half_angle, s.scan_half_angle, s.scan_headings)
+        # For each heading: flat cell indices inside the corridor, and their distance along it.
+        self._corridors: list[tuple[npt.NDArray[np.intp], FloatArray]] = []
+        for heading in self.headings:
+            along = grid_x * math.cos(heading) + grid_y * math.sin(heading)
+            lateral = -grid_x * math.sin(heading) + grid_y * math.cos(heading)
+            inside = (np.abs(lateral) <= s.corridor_half_width) & (along > 0)
+            flat = np.flatnonzero(inside.ravel())
+            order = np.argsort(along.ravel()[flat], kind="stable")
+            self._corridors.append((flat[order], along.ravel()[flat][order].astype(np.float32)))
+
+    def judge(
+        self,
+        rgb: npt.NDArray[np.uint8],
+        depth: FloatArray | None,
+        intrinsics: CameraIntrinsics | None,
+    ) -> Scene:
+        """Judge one frame. Without depth every path is reported unknown-but-free (distance 0
+        seen), so the planner relies on colour and its own progress tracking."""
+        goal = self.find_goal(rgb, depth, intrinsics)
+        if depth is None:
+            paths = tuple(
+                PathReport(heading=float(h), distance=0.0, kind=ObstacleKind.NONE)
+                for h in self.headings
+            )
+            return Scene(paths=paths, goal=goal, has_depth=False, obscured=False)
+        return self._judge_depth(depth, intrinsics, goal)
+
+    def _judge_depth(
+        self, depth: FloatArray, intrinsics: CameraIntrinsics | None, goal: GoalSighting | None
+    ) -> Scene:
+        s = self.settings
+        fx, fy, cx, cy, cam_h, pitch = camera_model(intrinsics, depth.shape[:2], s)
+        step = s.depth_stride
+        d = np.asarray(depth[::step, ::step], dtype=np.float32)
+        finite = np.isfinite(d)
+        near = finite & (d > 0) & (d < _OBSCURED_DEPTH)
+        obscured = bool(near.mean() > _OBSCURED_SHARE)
+        valid = finite & (d >= _OBSCURED_DEPTH) & (d < s.max_range)
+        rows, cols = np.nonzero(valid)
+        z_cam = d[rows, cols]
+        x_cam = (cols.astype(np.float32) * step - cx) / fx * z_cam
+        y_cam = (rows.astype(np.float32) * step - cy) / fy * z_cam
+        cos_p, sin_p = math.cos(pitch), math.sin(pitch)
+        forward = z_cam * cos_p - y_cam * sin_p
+        left = -x_cam
+        up = cam_h - (y_cam * cos_p + z_cam * sin_p)
+
+        ix = np.floor(forward / s.cell_size).astype(np.intp)
+        iy = np.floor(left / s.cell_size).astype(np.intp) + self._half_ny
+        inside = (ix >= 0) & (ix < self._nx) & (iy >= 0) & (iy < self._ny)
+        flat, up = ix[inside] * self._ny + iy[inside], up[inside]
+        cells = self._nx * self._ny
+        seen = np.bincount(flat, minlength=cells)
+        low = (up > s.ground_tolerance) & (up <= s.climbable_height)
+        mid = (up > s.climbable_height) & (up < s.crawl_clearance)
+        high = (up >= s.crawl_clearance) & (up < s.walk_clearance)
+        counts = [np.bincount(flat[band], minlength=cells) for band in (low, mid, high)]
+        blocking = np.zeros(cells, dtype=bool)
+        for count in counts:
+            blocking |= count >= s.min_points_per_cell
+        obstacle = low | mid | high
+        top = np.full(cells, -np.inf, dtype=np.float32)
+        bottom = np.full(cells, np.inf, dtype=np.float32)
+        np.maximum.at(top, flat[obstacle], up[obstacle])
+        np.minimum.at(bottom, flat[obstacle], up[obstacle])
+        paths = tuple(
+            self._sweep(float(h), cells_idx, along, seen, blocking, top, bottom)
+            for h, (cells_idx, along) in zip(self.headings, self._corridors, strict=True)
+        )
+        return Scene(paths=paths, goal=goal, has_depth=True, obscured=obscured)
+
+    def _sweep(
+        self,
+        heading: float,
+        cells_idx: npt.NDArray[np.intp],
+        along: FloatArray,
+        seen: npt.NDArray[np.intp],
+        blocking: npt.NDArray[np.bool_],
+        top: FloatArray,
+        bottom: FloatArray,
+    ) -> PathReport:
+        s = self.settings
+        seen_here = seen[cells_idx] > 0
+        seen_far = float(along[seen_here].max()) if seen_here.any() else 0.0
+        hits = np.flatnonzero(blocking[cells_idx])
+        if hits.size == 0:
+            return PathReport(heading, seen_far, ObstacleKind.NONE, seen=seen_far)
+        front = float(along[hits[0]])
+        window = hits[along[hits] <= front + s.obstacle_depth]
+        tops, bottoms = top[cells_idx[window]], bottom[cells_idx[window]]
+        highest = float(tops[np.isfinite(tops)].max(initial=0.0))
+        lowest = float(bottoms[np.isfinite(bottoms)].min(initial=s.walk_clearance))
+        if lowest >= s.crawl_clearance:
+            kind = ObstacleKind.OVERHANG
+        elif highest <= s.climbable_height:
+            kind = ObstacleKind.CLIMBABLE
+        elif lowest > s.climbable_height:
+            kind = ObstacleKind.LOW_OVERHANG
+        else:
+            kind = ObstacleKind.BLOCKED
+        distance = max(front - s.cell_size / 2, 0.0)
+        return PathReport(heading, distance, kind, highest, lowest, seen_far)
+
+    def find_goal(
+        self,
+        rgb: npt.NDArray[np.uint8],
+        depth: FloatArray | None,
+        intrinsics: CameraIntrinsics | None,
+    ) -> GoalSighting | None:
+        """The red toy as a colour blob, or None when too few pixels are red enough."""
+        s = self.settings
+        hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
+        hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2]
+        mask = ((hue <= s.goal_hue_low) | (hue >= s.goal_hue_high)) & (
+            (sat >= s.goal_min_saturation) & (val >= s.goal_min_value)
+        )
+        rows_n, cols_n = mask.shape
+        needed = max(3, round(s.goal_min_pixels * rows_n * cols_n / _REFERENCE_AREA))
+        pixels = int(np.count_nonzero(mask))
+        if pixels < needed:
+            return None
+        rows, cols = np.nonzero(mask)
+        fx, _, cx, _, _, _ = camera_model(intrinsics, (rows_n, cols_n), s)
+        u = float(np.median(cols))
+        bearing = math.atan2(-(u - cx), fx)
+        distance: float | None = None
+        if depth is not None and depth.shape[:2] == mask.shape:
+            values = depth[rows, cols]
+            values = values[np.isfinite(values) & (values > 0) & (values < s.max_range * 2)]
+            if values.size:
+                distance = float(np.median(values)) / max(math.cos(bearing), 0.2)
+        return GoalSighting(
+            bearing=bearing, distance=distance, pixels=pixels, share=pixels / mask.size
+        )

@@ -1,0 +1,147 @@
+"""Thresholds of the offline planner, with defaults for a Unitree Go1 and its head camera.
+
+Every number the planner uses to judge a scene or its own progress lives here, so a user with a
+different robot or camera can override it (keyword arguments, a dict, or a TOML table) without
+touching code. Distances are metres, angles radians, heights above the ground under the robot.
+"""
+
+from __future__ import annotations
+
+from typing import Self
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+
+class OfflineSettings(BaseModel):
+    """Go1 defaults; each field says what it is for and where the default comes from."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    # --- the robot's body -----------------------------------------------------------------
+    robot_width: float = Field(
+        default=0.30, gt=0, description="Body width with legs (Go1: 0.28 m); a gap must be wider."
+    )
+    side_margin: float = Field(
+        default=0.04, ge=0, description="Extra room each side of the body when judging a gap."
+    )
+    robot_length: float = Field(
+        default=0.65,
+        gt=0,
+        description="Nose to tail (Go1: 0.645 m); the body must clear an obstacle.",
+    )
+    walk_clearance: float = Field(
+        default=0.36,
+        gt=0,
+        description="Anything lower than this blocks walking (trunk top with head and margin).",
+    )
+    ground_tolerance: float = Field(
+        default=0.045,
+        gt=0,
+        description="Bumps lower than this are walkable ground (the Go1 trot steps over ~5 cm).",
+    )
+    climbable_height: float = Field(
+        default=0.13,
+        gt=0,
+        description="Tallest obstacle the Climb gait gets over (stair gait: ~12-13 cm).",
+    )
+    crawl_clearance: float = Field(
+        default=0.23,
+        gt=0,
+        description="Lowest underside the crouched Go1 passes under (crawl head top ~0.225 m).",
+    )
+
+    # --- the camera -----------------------------------------------------------------------
+    camera_height: float = Field(
+        default=0.30,
+        gt=0,
+        description="Camera height above ground when the observation does not say (Go1 head).",
+    )
+    camera_hfov: float = Field(
+        default=1.21,
+        gt=0,
+        lt=3.1,
+        description="Horizontal field of view when the observation has no intrinsics (D435 RGB).",
+    )
+    max_range: float = Field(
+        default=4.0, gt=0, description="Depth beyond this (or invalid) is ignored as no return."
+    )
+    depth_stride: int = Field(
+        default=2, ge=1, le=8, description="Use every n-th depth pixel in each direction (speed)."
+    )
+    cell_size: float = Field(default=0.05, gt=0, description="Top-down grid cell edge.")
+    min_points_per_cell: int = Field(
+        default=2, ge=1, description="Depth points a grid cell needs before it counts (noise)."
+    )
+
+    # --- what to do about what is seen ----------------------------------------------------
+    act_distance: float = Field(
+        default=1.2,
+        gt=0,
+        description="An obstacle nearer than this is dealt with now (climb, crawl or go around).",
+    )
+    obstacle_depth: float = Field(
+        default=0.5,
+        gt=0,
+        description="How far past its front edge an obstacle is judged as one piece.",
+    )
+    scan_half_angle: float = Field(
+        default=0.6,
+        gt=0,
+        description="Headings scanned each side of straight ahead for a free path.",
+    )
+    scan_headings: int = Field(default=13, ge=3, description="Number of headings scanned (odd).")
+    heading_tolerance: float = Field(
+        default=0.4,
+        gt=0,
+        description="Off the start heading by more than this: turn back when free.",
+    )
+
+    # --- the red goal ---------------------------------------------------------------------
+    goal_hue_low: int = Field(
+        default=8, ge=0, le=180, description="Red hue wraps: hue <= this (OpenCV scale 0-180)..."
+    )
+    goal_hue_high: int = Field(default=172, ge=0, le=180, description="...or hue >= this.")
+    goal_min_saturation: int = Field(default=130, ge=0, le=255, description="HSV S lower bound.")
+    goal_min_value: int = Field(default=70, ge=0, le=255, description="HSV V lower bound.")
+    goal_min_pixels: int = Field(
+        default=12, ge=1, description="Fewest red pixels (at 320x240) that count as the toy."
+    )
+    goal_bearing_tolerance: float = Field(
+        default=0.22, gt=0, description="Toy within this bearing of straight ahead: walk toward it."
+    )
+
+    # --- noticing being stuck -------------------------------------------------------------
+    min_progress_distance: float = Field(
+        default=0.12,
+        gt=0,
+        description="A forward skill that moved less than this made no progress.",
+    )
+    min_progress_turn: float = Field(
+        default=0.2, gt=0, description="A turn that rotated less than this made no progress."
+    )
+    image_change_threshold: float = Field(
+        default=0.015,
+        gt=0,
+        description="Mean absolute grey change (0-1) below which the view counts as unchanged.",
+    )
+    stuck_steps_before_backoff: int = Field(
+        default=2, ge=1, description="Non-progress steps in a row before backing off."
+    )
+    place_radius: float = Field(
+        default=0.5,
+        gt=0,
+        description="Failures remembered within this distance count as the same place.",
+    )
+
+    @model_validator(mode="after")
+    def _ordered_heights(self) -> Self:
+        if not self.ground_tolerance < self.climbable_height < self.walk_clearance:
+            raise ValueError("need ground_tolerance < climbable_height < walk_clearance")
+        if not self.climbable_height <= self.crawl_clearance < self.walk_clearance:
+            raise ValueError("need climbable_height <= crawl_clearance < walk_clearance")
+        return self
+
+    @property
+    def corridor_half_width(self) -> float:
+        """Half the width a path must have for the body to pass."""
+        return self.robot_width / 2 + self.side_margin

@@ -1,0 +1,407 @@
+"""The offline planner's rules: from a judged scene and the episode memory to one skill and a plan.
+
+The rules follow what VLM-PC's prompt asks of the model, in this order:
+1. the camera is obscured -> Backward;
+2. the last skills made no progress `stuck_steps_before_backoff` times -> Backward (backing out
+   of an overhang by as far as it crawled in), and after Backward never the same skill again
+   at once;
+3. one non-progress step -> a different strategy for the same obstacle (Climb when walking was
+   blocked by something the camera cannot see, Crawl after crawling, else go around);
+4. the red toy in view -> turn toward it, or walk (climb, crawl) to it;
+5. turned away from the way forward and it is free again -> turn back;
+6. what the corridor ahead meets: free -> Walk; a low obstacle -> Climb; an overhang with room
+   -> Crawl; a wall, a gap too narrow, an overhang too low -> turn toward the free heading
+   nearest the way forward (keeping to one side per obstacle).
+Strategies that failed at a place are skipped there. Every rule writes what it measured.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from planner.offline.memory import Memory, PlanStep
+from planner.offline.perception import ObstacleKind, PathReport, Scene
+from planner.offline.progress import FORWARD_SKILLS, TURN_SKILLS
+from planner.offline.settings import OfflineSettings
+from planner.skills import SkillTable
+from vlmpc_types import Magnitude, Skill
+
+S, M, L = Magnitude.SMALL, Magnitude.MEDIUM, Magnitude.LARGE
+#: steps after the last sighting during which the toy's direction stays the target
+GOAL_MEMORY_STEPS = 8
+#: room kept between the nose and a wall when walking up to it (turning needs it)
+WALL_MARGIN = 0.35
+#: a climbable obstacle nearer than this is climbed now (Climb carries the robot 3.6 m)
+CLIMB_DISTANCE = 2.0
+#: assumed depth of an overhang whose far end the camera cannot see
+OVERHANG_DEPTH = 0.6
+#: forward distance to cover after turning away before turning back to look
+LOOK_BACK_AFTER = 0.8
+#: turning further than this from the way forward means this side is not working
+MAX_DETOUR = 1.9
+
+
+@dataclass(slots=True)
+class Choice:
+    """A decision with its explanation: what was measured, why this, and what comes next."""
+
+    skill: Skill
+    magnitude: Magnitude
+    reason: str
+    plan: list[PlanStep] = field(default_factory=list)
+    risks: list[str] = field(default_factory=list)
+    turn_side: int | None = None
+
+    def __post_init__(self) -> None:
+        if not self.plan or (self.plan[0].skill, self.plan[0].magnitude) != (
+            self.skill,
+            self.magnitude,
+        ):
+            self.plan.insert(0, PlanStep(self.skill, self.magnitude, self.reason))
+
+
+def deg(angle: float) -> str:
+    """Signed whole degrees, '+0' rather than '-0'."""
+    return f"{round(math.degrees(angle)) + 0:+d}"
+
+
+def side_skill(side: int) -> Skill:
+    return Skill.LEFT if side > 0 else Skill.RIGHT
+
+
+def describe_path(path: PathReport) -> str:
+    """'obstacle 0.92 m ahead, 0.08 m high: climbable' and the like."""
+    if path.kind is ObstacleKind.NONE:
+        return f"the way ahead is free for at least {path.distance:.1f} m"
+    where = f"{path.distance:.2f} m ahead"
+    if path.kind is ObstacleKind.CLIMBABLE:
+        return f"obstacle {where}, {path.top:.2f} m high: climbable"
+    if path.kind is ObstacleKind.OVERHANG:
+        return f"overhang {where} with {path.underside:.2f} m clearance underneath: crawlable"
+    if path.kind is ObstacleKind.LOW_OVERHANG:
+        return f"overhang {where} only {path.underside:.2f} m above the ground: too low to crawl"
+    return f"obstacle {where}, over {path.top:.2f} m high or too narrow to pass: blocked"
+
+
+class Strategy:
+    """Applies the rules. Stateless itself: all episode state is in the `Memory` passed in."""
+
+    def __init__(self, settings: OfflineSettings, table: SkillTable) -> None:
+        self.s = settings
+        self.table = table
+
+    def distance(self, skill: Skill, magnitude: Magnitude) -> float:
+        command = self.table.command(skill, magnitude)
+        return abs(command.vx) * command.duration
+
+    def turn_angle(self, skill: Skill, magnitude: Magnitude) -> float:
+        command = self.table.command(skill, magnitude)
+        return command.yaw_speed * command.duration
+
+    def choose(self, scene: Scene, memory: Memory) -> Choice:
+        """The next skill for this scene, given what the episode has shown so far."""
+        choice = self._choose(scene, memory)
+        if memory.banned is not None and choice.skill is memory.banned:
+            choice = self.go_around(
+                scene,
+                memory,
+                f"{choice.reason}; but {choice.skill.value} came just before "
+                "Backward, so not again at once",
+            )
+            if choice.skill is memory.banned:
+                side = -1 if choice.skill is Skill.LEFT else 1
+                choice = Choice(side_skill(side), S, f"{choice.reason}; turn the other way")
+        return choice
+
+    def _choose(self, scene: Scene, memory: Memory) -> Choice:
+        last = memory.last
+        if scene.obscured:
+            if last is not None and last[0] is Skill.BACKWARD and memory.streak:
+                return self.go_around(scene, memory, "the camera is still obscured after Backward")
+            return Choice(Skill.BACKWARD, S, "the camera view is obscured; back off to see")
+        if last is not None and memory.streak >= self.s.stuck_steps_before_backoff:
+            if last[0] is not Skill.BACKWARD:
+                return self.back_off(memory, f"{memory.streak} steps without progress")
+            return self.go_around(scene, memory, "backing off made no progress either")
+        if last is not None and memory.streak == 1:
+            retry = self.retry(scene, memory, last[0])
+            if retry is not None:
+                return retry
+        if memory.crawled > 0.05 and last is not None and last[0] is Skill.CRAWL:
+            under = self.under_overhang(scene, memory)
+            if under is not None:
+                return under
+        if scene.goal is not None:
+            return self.toward_goal(scene, memory)
+        turn_back = self.turn_back(scene, memory)
+        if turn_back is not None:
+            return turn_back
+        return self.forward(scene, memory, scene.ahead)
+
+    def back_off(self, memory: Memory, why: str) -> Choice:
+        crawled = memory.crawled
+        magnitude = S
+        if crawled > self.distance(Skill.BACKWARD, M):
+            magnitude = L
+        elif crawled > self.distance(Skill.BACKWARD, S):
+            magnitude = M
+        failed = memory.last[0] if memory.last else Skill.WALK
+        side = memory.turn_side or 1
+        return Choice(
+            Skill.BACKWARD,
+            magnitude,
+            f"{why}: the body is probably stuck, so back off before trying something other "
+            f"than {failed.value}",
+            [
+                PlanStep(Skill.BACKWARD, magnitude, "get clear of what is holding the body"),
+                PlanStep(side_skill(side), S, f"face away from where {failed.value} failed"),
+                PlanStep(Skill.WALK, S, "go around the obstacle"),
+            ],
+            [f"the obstacle may reach further to the {side_skill(side).value.lower()}"],
+        )
+
+    def retry(self, scene: Scene, memory: Memory, failed: Skill) -> Choice | None:
+        """After one step without progress: another way past the same obstacle."""
+        ahead = scene.ahead
+        if failed is Skill.WALK:
+            near = ahead.kind is not ObstacleKind.NONE and ahead.distance < 1.0
+            if memory.crawled > 0.05:
+                return Choice(
+                    Skill.CRAWL,
+                    M,
+                    "walking made no progress just after crawling: the body is still under "
+                    "the overhang, so keep crawling",
+                    [PlanStep(Skill.WALK, S, "stand up and walk once clear")],
+                )
+            if not memory.failed_here(Skill.CLIMB, self.s.place_radius) and (
+                not near or ahead.kind is ObstacleKind.CLIMBABLE
+            ):
+                return Choice(
+                    Skill.CLIMB,
+                    S,
+                    "walking made no progress although the view ahead looks passable: something "
+                    "low below the camera's view is probably blocking the legs, so climb",
+                    [PlanStep(Skill.WALK, S, "walk on once over it")],
+                    ["the blockage may be too tall to climb"],
+                )
+            return self.go_around(scene, memory, "walking made no progress")
+        if failed is Skill.CLIMB:
+            if ahead.kind is ObstacleKind.OVERHANG and not memory.failed_here(
+                Skill.CRAWL, self.s.place_radius
+            ):
+                return self.crawl(ahead, "climbing made no progress but there is room below")
+            return self.go_around(scene, memory, "climbing made no progress")
+        if failed is Skill.CRAWL:
+            return self.go_around(scene, memory, "crawling made no progress")
+        if failed in TURN_SKILLS:
+            return Choice(
+                Skill.BACKWARD, S, f"turning {failed.value} made no progress: back off to turn"
+            )
+        return None
+
+    def under_overhang(self, scene: Scene, memory: Memory) -> Choice | None:
+        """Just crawled: keep going until the whole body is through, or back out of a dead end."""
+        ahead = scene.ahead
+        blocked = (
+            ahead.kind in (ObstacleKind.BLOCKED, ObstacleKind.LOW_OVERHANG) and ahead.distance < 0.8
+        )
+        if blocked:
+            return self.back_off(memory, f"dead end under the overhang: {describe_path(ahead)}")
+        needed = OVERHANG_DEPTH + self.s.robot_length
+        if memory.crawled < needed or ahead.kind is ObstacleKind.OVERHANG:
+            remaining = max(needed - memory.crawled, 0.3)
+            return Choice(
+                Skill.CRAWL,
+                self.crawl_magnitude(remaining),
+                f"crawled {memory.crawled:.2f} m so far; the body needs about {remaining:.1f} m "
+                "more to clear the overhang",
+                [PlanStep(Skill.WALK, S, "walk on once the body is clear")],
+                ["the overhang may be a dead end"],
+            )
+        return None
+
+    def crawl_magnitude(self, distance: float) -> Magnitude:
+        for magnitude in (S, M):
+            if self.distance(Skill.CRAWL, magnitude) >= distance:
+                return magnitude
+        return L
+
+    def crawl(self, path: PathReport, why: str) -> Choice:
+        magnitude = self.crawl_magnitude(path.distance + 0.6)
+        return Choice(
+            Skill.CRAWL,
+            magnitude,
+            f"{why}; crawl under it",
+            [
+                PlanStep(Skill.CRAWL, M, "keep crawling until the whole body is through"),
+                PlanStep(Skill.WALK, M, "walk on toward the toy"),
+            ],
+            ["the space under it may be a dead end", "the body may not fit"],
+        )
+
+    def walk_magnitude(self, free: float) -> Magnitude:
+        return M if free >= self.distance(Skill.WALK, M) + 0.3 else S
+
+    def toward_goal(self, scene: Scene, memory: Memory) -> Choice:
+        goal = scene.goal
+        assert goal is not None
+        where = f"{deg(goal.bearing)} deg"
+        far = f", about {goal.distance:.1f} m away" if goal.distance is not None else ""
+        seen = f"the red toy is in view at {where}{far}"
+        if abs(goal.bearing) > self.s.goal_bearing_tolerance:
+            side = 1 if goal.bearing > 0 else -1
+            turn = abs(self.turn_angle(side_skill(side), S))
+            magnitude = M if abs(goal.bearing) > turn * 1.2 else S
+            return Choice(
+                side_skill(side),
+                magnitude,
+                f"{seen}; turn toward it",
+                [PlanStep(Skill.WALK, S, "walk to the toy")],
+                ["an obstacle may stand between the robot and the toy"],
+            )
+        ahead = scene.ahead
+        reach = goal.distance if goal.distance is not None else 1.0
+        if ahead.kind is ObstacleKind.NONE or ahead.distance >= reach - 0.3:
+            magnitude = self.walk_magnitude(min(reach, max(ahead.distance, reach)))
+            return Choice(
+                Skill.WALK,
+                magnitude,
+                f"{seen} and the way to it is clear; walk toward it",
+                [PlanStep(Skill.WALK, S, "close the last metre to the toy")],
+            )
+        return self.forward(scene, memory, ahead, prefix=f"{seen}, but ")
+
+    def turn_back(self, scene: Scene, memory: Memory) -> Choice | None:
+        """Turn back toward the way forward once the detour has carried the robot on."""
+        target = memory.target_heading(GOAL_MEMORY_STEPS)
+        if abs(target) <= self.s.heading_tolerance:
+            return None
+        last = memory.last
+        side = 1 if target > 0 else -1
+        just_turned_away = (
+            last is not None and last[0] in TURN_SKILLS and last[0] is not side_skill(side)
+        )
+        if just_turned_away and memory.advanced_since_turn < LOOK_BACK_AFTER:
+            return None
+        if abs(target) <= self.s.scan_half_angle + 0.2:
+            path = scene.toward(target)
+            if not self.passable(path, memory):
+                return None
+            seen = describe_path(path)
+        else:
+            if memory.advanced_since_turn < LOOK_BACK_AFTER and not (
+                last is not None and last[0] in TURN_SKILLS
+            ):
+                return None
+            seen = "that direction is out of view"
+        magnitude = M if abs(target) > abs(self.turn_angle(Skill.LEFT, S)) * 1.25 else S
+        return Choice(
+            side_skill(side),
+            magnitude,
+            f"the way forward is {deg(target)} deg from here and {seen}; turn back toward it",
+            [
+                PlanStep(Skill.WALK, M, "continue in the starting direction"),
+            ],
+            ["the obstacle may still be in the way"],
+        )
+
+    def passable(self, path: PathReport, memory: Memory) -> bool:
+        if path.kind is ObstacleKind.NONE:
+            return path.distance >= 1.0
+        if path.kind is ObstacleKind.CLIMBABLE:
+            return not memory.failed_here(Skill.CLIMB, self.s.place_radius)
+        if path.kind is ObstacleKind.OVERHANG:
+            return not memory.failed_here(Skill.CRAWL, self.s.place_radius)
+        return path.distance >= self.distance(Skill.WALK, S) + WALL_MARGIN + 0.3
+
+    def forward(self, scene: Scene, memory: Memory, path: PathReport, prefix: str = "") -> Choice:
+        """Deal with what the corridor ahead meets."""
+        seen = prefix + describe_path(path)
+        radius = self.s.place_radius
+        if not scene.has_depth:
+            return self.blind(memory)
+        if path.kind is ObstacleKind.NONE:
+            magnitude = self.walk_magnitude(path.distance)
+            return Choice(
+                Skill.WALK,
+                magnitude,
+                f"{seen}; walk",
+                [PlanStep(Skill.WALK, M, "keep making progress in the starting direction")],
+                ["an obstacle may appear that the camera cannot see yet"],
+            )
+        climb_ok = not memory.failed_here(Skill.CLIMB, radius)
+        crawl_ok = not memory.failed_here(Skill.CRAWL, radius)
+        if path.kind is ObstacleKind.CLIMBABLE and climb_ok:
+            if path.distance <= CLIMB_DISTANCE:
+                return Choice(
+                    Skill.CLIMB,
+                    S,
+                    f"{seen}; climb over it",
+                    [PlanStep(Skill.WALK, M, "walk on once over it")],
+                    ["it may be taller than it looks", "there may be more behind it"],
+                )
+        elif path.kind is ObstacleKind.OVERHANG and crawl_ok:
+            if path.distance <= self.distance(Skill.CRAWL, L):
+                return self.crawl(path, seen)
+        elif path.distance < self.distance(Skill.WALK, S) + WALL_MARGIN:
+            if path.kind in (ObstacleKind.CLIMBABLE, ObstacleKind.OVERHANG):
+                seen += ", but that failed here before"
+            return self.go_around(scene, memory, seen)
+        approach = max(path.distance - WALL_MARGIN, 0.0)
+        return Choice(
+            Skill.WALK,
+            self.walk_magnitude(approach),
+            f"{seen}; walk closer before dealing with it",
+            [PlanStep(Skill.WALK, S, "approach the obstacle")],
+        )
+
+    def go_around(self, scene: Scene, memory: Memory, why: str) -> Choice:
+        """Turn toward the free heading nearest the way forward, keeping to one side."""
+        target = memory.target_heading(GOAL_MEMORY_STEPS)
+        options = [p for p in scene.paths if p.heading != 0.0 and self.passable(p, memory)]
+        side = memory.turn_side
+        if options:
+
+            def cost(path: PathReport) -> float:
+                other_side = side != 0 and path.heading * side < 0
+                return abs(path.heading - target) + (0.5 if other_side else 0.0)
+
+            best = min(options, key=cost)
+            side = 1 if best.heading > 0 else -1
+            found = f"the heading {deg(best.heading)} deg is passable"
+        else:
+            if not side:
+                left = [p.distance for p in scene.paths if p.heading > 0]
+                right = [p.distance for p in scene.paths if p.heading < 0]
+                side = 1 if sum(left) >= sum(right) else -1
+                if abs(target) > self.s.heading_tolerance:
+                    side = 1 if target > 0 else -1
+            found = "no passable heading is in view"
+        turn = self.turn_angle(side_skill(side), S)
+        if abs(memory.heading + turn) > MAX_DETOUR:
+            side = -side
+            found += f"; already {deg(memory.heading)} deg off, so try the other side"
+        skill = side_skill(side)
+        return Choice(
+            skill,
+            S,
+            f"{why}; {found}, so turn {skill.value.lower()} to go around",
+            [
+                PlanStep(Skill.WALK, S, "walk past the obstacle's edge"),
+                PlanStep(side_skill(-side), S, "turn back to the starting direction"),
+                PlanStep(Skill.WALK, M, "continue toward the toy"),
+            ],
+            ["the obstacle may extend further than the camera sees"],
+            turn_side=side,
+        )
+
+    def blind(self, memory: Memory) -> Choice:
+        """No depth: walk, and on trouble cycle Climb -> Crawl -> a turn (the stuck rules)."""
+        last = memory.last
+        if last is not None and last[0] in FORWARD_SKILLS and memory.streak:
+            order = [Skill.CLIMB, Skill.CRAWL, Skill.LEFT]
+            for skill in order:
+                if not memory.failed_here(skill, self.s.place_radius) and skill != last[0]:
+                    return Choice(skill, S, f"no depth; {last[0].value} failed, try {skill.value}")
+        return Choice(Skill.WALK, S, "no depth image; walk and watch for progress")
