@@ -1,0 +1,86 @@
+"""Decision time of the offline planner per step, at 320x240 and 640x480.
+
+Synthetic head-camera frames (free path, wall, step, bench, toy; see tests/offline/synthetic.py)
+are fed to one planner in turn, with a moving pose so the progress tracker and strategy memory
+do their full work. Prints p50/p99/max per resolution and one JSON object on the last line.
+Aim (issue 6): p99 <= 20 ms at 320x240. Never fails on timing.
+
+    .venv/bin/python bench/offline_planner.py [--steps 300]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from planner.offline import OfflinePlanner
+from tests.offline import synthetic as syn
+from vlmpc_types import Observation, Pose
+
+SCENES = {
+    "free": [],
+    "wall": [syn.wall(0.9)],
+    "step": [syn.step(0.9, 0.08)],
+    "bench": [syn.overhang(0.8, underside=0.28)],
+    "toy": [syn.toy(2.0)],
+    "stools": [
+        syn.Box(0.9, 1.2, 0.11, 0.5, 0.0, 0.45),
+        syn.Box(0.9, 1.2, -0.5, -0.11, 0.0, 0.45),
+    ],
+}
+
+
+def percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
+
+
+def run(width: int, height: int, steps: int) -> dict[str, float]:
+    camera = syn.intrinsics(width, height)
+    frames = [syn.observation(boxes, camera=camera) for boxes in SCENES.values()]
+    planner = OfflinePlanner()
+    for frame in frames:  # warm-up: first calls allocate
+        planner.decide_sync(frame)
+    planner.reset()
+    times = []
+    for i in range(steps):
+        frame = frames[i % len(frames)]
+        pose = Pose(0.1 * i, 0.0, 0.05 * (i % 7))
+        observation = Observation(frame.rgb, float(i), i, frame.depth, pose, camera)
+        started = time.perf_counter()
+        planner.decide_sync(observation)
+        times.append((time.perf_counter() - started) * 1000)
+    return {
+        "p50_ms": round(percentile(times, 0.5), 3),
+        "p99_ms": round(percentile(times, 0.99), 3),
+        "max_ms": round(max(times), 3),
+        "mean_ms": round(statistics.fmean(times), 3),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=300)
+    args = parser.parse_args()
+    results = {}
+    for width, height in ((320, 240), (640, 480)):
+        figures = run(width, height, args.steps)
+        results[f"{width}x{height}"] = figures
+        print(
+            f"{width}x{height}: decide p50 {figures['p50_ms']:.2f} ms, "
+            f"p99 {figures['p99_ms']:.2f} ms, max {figures['max_ms']:.2f} ms "
+            f"over {args.steps} steps"
+        )
+    target = results["320x240"]["p99_ms"]
+    print(f"p99 at 320x240 is {target / 20.0:.2f}x the 20 ms aim")
+    print(json.dumps({"bench": "offline_planner", "steps": args.steps, **results}))
+
+
+if __name__ == "__main__":
+    main()
