@@ -32,6 +32,10 @@ _REFERENCE_AREA = 320 * 240
 _OBSCURED_DEPTH = 0.12
 #: share of the frame that must be that near for the camera to count as obscured
 _OBSCURED_SHARE = 0.6
+#: a distance bin whose obstacle points span less than this in height is a surface, not a face
+_RAMP_SPREAD = 0.03
+#: a surface within this of the ground level before it continues that ground (a ramp)
+_RAMP_STEP = 0.04
 
 
 class ObstacleKind(enum.StrEnum):
@@ -110,6 +114,26 @@ def camera_model(
     )
 
 
+@dataclass(frozen=True, slots=True)
+class _Grid:
+    """Per top-down cell: any return, any ground return, enough obstacle points, their extent."""
+
+    seen: npt.NDArray[np.bool_]
+    ground: npt.NDArray[np.bool_]
+    occupied: npt.NDArray[np.bool_]
+    top: FloatArray
+    bottom: FloatArray
+
+
+@dataclass(frozen=True, slots=True)
+class _Corridor:
+    """A heading's corridor on the grid: its cells sorted by distance, cut into distance bins."""
+
+    cells: npt.NDArray[np.intp]
+    starts: npt.NDArray[np.intp]
+    distance: FloatArray
+
+
 class Perception:
     """Turns frames into `Scene`s; holds the grid geometry so each frame only bins points."""
 
@@ -123,15 +147,16 @@ class Perception:
         ys = (np.arange(self._ny, dtype=np.float32) - self._half_ny + 0.5) * s.cell_size
         grid_x, grid_y = np.meshgrid(xs, ys, indexing="ij")
         self.headings = np.linspace(-s.scan_half_angle, s.scan_half_angle, s.scan_headings)
-        # For each heading: flat cell indices inside the corridor, and their distance along it.
-        self._corridors: list[tuple[npt.NDArray[np.intp], FloatArray]] = []
+        self._corridors: list[_Corridor] = []
         for heading in self.headings:
-            along = grid_x * math.cos(heading) + grid_y * math.sin(heading)
-            lateral = -grid_x * math.sin(heading) + grid_y * math.cos(heading)
-            inside = (np.abs(lateral) <= s.corridor_half_width) & (along > 0)
-            flat = np.flatnonzero(inside.ravel())
-            order = np.argsort(along.ravel()[flat], kind="stable")
-            self._corridors.append((flat[order], along.ravel()[flat][order].astype(np.float32)))
+            along = (grid_x * math.cos(heading) + grid_y * math.sin(heading)).ravel()
+            lateral = (-grid_x * math.sin(heading) + grid_y * math.cos(heading)).ravel()
+            flat = np.flatnonzero((np.abs(lateral) <= s.corridor_half_width) & (along > 0))
+            flat = flat[np.argsort(along[flat], kind="stable")]
+            bins = np.floor(along[flat] / s.cell_size).astype(np.intp)
+            starts = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
+            distance = (bins[starts].astype(np.float32)) * s.cell_size
+            self._corridors.append(_Corridor(flat, starts, distance))
 
     def judge(
         self,
@@ -175,46 +200,59 @@ class Perception:
         inside = (ix >= 0) & (ix < self._nx) & (iy >= 0) & (iy < self._ny)
         flat, up = ix[inside] * self._ny + iy[inside], up[inside]
         cells = self._nx * self._ny
+        obstacle = (up > s.ground_tolerance) & (up < s.walk_clearance)
         seen = np.bincount(flat, minlength=cells)
-        low = (up > s.ground_tolerance) & (up <= s.climbable_height)
-        mid = (up > s.climbable_height) & (up < s.crawl_clearance)
-        high = (up >= s.crawl_clearance) & (up < s.walk_clearance)
-        counts = [np.bincount(flat[band], minlength=cells) for band in (low, mid, high)]
-        blocking = np.zeros(cells, dtype=bool)
-        for count in counts:
-            blocking |= count >= s.min_points_per_cell
-        obstacle = low | mid | high
-        top = np.full(cells, -np.inf, dtype=np.float32)
-        bottom = np.full(cells, np.inf, dtype=np.float32)
-        np.maximum.at(top, flat[obstacle], up[obstacle])
-        np.minimum.at(bottom, flat[obstacle], up[obstacle])
+        count = np.bincount(flat[obstacle], minlength=cells)
+        grid = _Grid(
+            seen=seen > 0,
+            ground=(seen - count) > 0,
+            occupied=count >= s.min_points_per_cell,
+            top=np.full(cells, -np.inf, dtype=np.float32),
+            bottom=np.full(cells, np.inf, dtype=np.float32),
+        )
+        np.maximum.at(grid.top, flat[obstacle], up[obstacle])
+        np.minimum.at(grid.bottom, flat[obstacle], up[obstacle])
         paths = tuple(
-            self._sweep(float(h), cells_idx, along, seen, blocking, top, bottom)
-            for h, (cells_idx, along) in zip(self.headings, self._corridors, strict=True)
+            self._sweep(float(h), corridor, grid)
+            for h, corridor in zip(self.headings, self._corridors, strict=True)
         )
         return Scene(paths=paths, goal=goal, has_depth=True, obscured=obscured)
 
-    def _sweep(
-        self,
-        heading: float,
-        cells_idx: npt.NDArray[np.intp],
-        along: FloatArray,
-        seen: npt.NDArray[np.intp],
-        blocking: npt.NDArray[np.bool_],
-        top: FloatArray,
-        bottom: FloatArray,
-    ) -> PathReport:
+    def _sweep(self, heading: float, corridor: _Corridor, grid: _Grid) -> PathReport:
+        """Walk the corridor outward bin by bin, following the ground up and down gentle slopes
+        (a ramp's surface is flat within a bin and continues the ground), and judge the first
+        bin that rises from the ground by more than a walkable step."""
         s = self.settings
-        seen_here = seen[cells_idx] > 0
-        seen_far = float(along[seen_here].max()) if seen_here.any() else 0.0
-        hits = np.flatnonzero(blocking[cells_idx])
-        if hits.size == 0:
+        cells, starts = corridor.cells, corridor.starts
+        occupied = grid.occupied[cells]
+        top = np.maximum.reduceat(np.where(occupied, grid.top[cells], -np.inf), starts)
+        bottom = np.minimum.reduceat(np.where(occupied, grid.bottom[cells], np.inf), starts)
+        has_obstacle = np.logical_or.reduceat(occupied, starts)
+        has_ground = np.logical_or.reduceat(grid.ground[cells], starts)
+        seen_bins = np.flatnonzero(np.logical_or.reduceat(grid.seen[cells], starts))
+        seen_far = float(corridor.distance[seen_bins[-1]] + s.cell_size) if seen_bins.size else 0.0
+        level = 0.0
+        first = -1
+        for i in np.flatnonzero(has_obstacle | has_ground):
+            if not has_obstacle[i]:
+                level = 0.0
+                continue
+            flat_bin = top[i] - bottom[i] <= _RAMP_SPREAD
+            rise = bottom[i] - level
+            if flat_bin and -_RAMP_STEP <= rise <= s.ground_tolerance + _RAMP_STEP:
+                level = float(top[i])
+                continue
+            if top[i] - level <= s.ground_tolerance and bottom[i] >= level - _RAMP_STEP:
+                continue
+            first = int(i)
+            break
+        if first < 0:
             return PathReport(heading, seen_far, ObstacleKind.NONE, seen=seen_far)
-        front = float(along[hits[0]])
-        window = hits[along[hits] <= front + s.obstacle_depth]
-        tops, bottoms = top[cells_idx[window]], bottom[cells_idx[window]]
-        highest = float(tops[np.isfinite(tops)].max(initial=0.0))
-        lowest = float(bottoms[np.isfinite(bottoms)].min(initial=s.walk_clearance))
+        front = float(corridor.distance[first])
+        window = (corridor.distance >= front) & (corridor.distance <= front + s.obstacle_depth)
+        window &= has_obstacle
+        highest = float(top[window].max()) - level
+        lowest = float(bottom[window].min()) - level
         if lowest >= s.crawl_clearance:
             kind = ObstacleKind.OVERHANG
         elif highest <= s.climbable_height:
@@ -223,8 +261,7 @@ class Perception:
             kind = ObstacleKind.LOW_OVERHANG
         else:
             kind = ObstacleKind.BLOCKED
-        distance = max(front - s.cell_size / 2, 0.0)
-        return PathReport(heading, distance, kind, highest, lowest, seen_far)
+        return PathReport(heading, front, kind, highest, lowest, seen_far)
 
     def find_goal(
         self,

@@ -240,3 +240,10 @@ def test_larger_images_and_noise_give_the_same_judgement() -> None:
     noisy = frame.depth + rng.normal(0, 0.004, frame.depth.shape).astype(np.float32)
     noisy_frame = Observation(frame.rgb, 0.0, 0, noisy, frame.pose, cam)
     assert OfflinePlanner().decide_sync(noisy_frame).skill is Skill.CLIMB
+
+
+def test_gentle_ramp_is_walked_up_not_avoided() -> None:
+    # a 14 degree ramp up to 0.3 m, as 1 cm risers every 4 cm
+    ramp = [syn.Box(0.8 + 0.04 * k, 3.0, -1.5, 1.5, 0.0, 0.01 * (k + 1)) for k in range(30)]
+    decision = decide(ramp)
+    assert decision.skill in (Skill.WALK, Skill.CLIMB)
