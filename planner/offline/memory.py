@@ -57,7 +57,9 @@ class Memory:
     turn_side: int = 0
     crawled: float = 0.0
     advanced_since_turn: float = 0.0
-    goal_yaw: float | None = None
+    start_x: float = 0.0
+    start_y: float = 0.0
+    goal_xy: tuple[float, float] | None = None
     goal_step: int = -1
     crawl_entry: tuple[float, float] | None = None
     last_outcome: StepOutcome | None = None
@@ -70,15 +72,28 @@ class Memory:
         """Current yaw relative to the start direction (positive: turned left)."""
         return wrap(self.yaw - (self.start_yaw or 0.0))
 
-    def target_heading(self, goal_memory_steps: int) -> float:
-        """Where to head, relative to the current yaw: toward the toy when it was seen lately,
-        else the start direction (the task: make progress in the starting direction)."""
-        if self.goal_yaw is not None and self.step - self.goal_step <= goal_memory_steps:
-            return wrap(self.goal_yaw - self.yaw)
-        return -self.heading
+    @property
+    def lateral(self) -> float:
+        """Signed offset from the line through the start along the start direction (left +)."""
+        yaw0 = self.start_yaw or 0.0
+        dx, dy = self.x - self.start_x, self.y - self.start_y
+        return -dx * math.sin(yaw0) + dy * math.cos(yaw0)
 
-    def saw_goal(self, bearing: float) -> None:
-        self.goal_yaw, self.goal_step = wrap(self.yaw + bearing), self.step
+    def target_heading(self, goal_memory_steps: int, pursuit: float, max_cut: float) -> float:
+        """Where to head, relative to the current yaw: toward where the toy was seen lately,
+        else back onto the start line `pursuit` metres ahead (the task: make progress in the
+        starting direction, where the toy is), cutting back at most `max_cut` radians."""
+        if self.goal_xy is not None and self.step - self.goal_step <= goal_memory_steps:
+            gx, gy = self.goal_xy
+            return wrap(math.atan2(gy - self.y, gx - self.x) - self.yaw)
+        cut = max(-max_cut, min(max_cut, math.atan2(-self.lateral, pursuit)))
+        return wrap((self.start_yaw or 0.0) + cut - self.yaw)
+
+    def saw_goal(self, bearing: float, distance: float | None) -> None:
+        reach = distance if distance is not None else 2.0
+        yaw = self.yaw + bearing
+        self.goal_xy = (self.x + reach * math.cos(yaw), self.y + reach * math.sin(yaw))
+        self.goal_step = self.step
 
     @property
     def last(self) -> tuple[Skill, Magnitude] | None:
@@ -95,7 +110,7 @@ class Memory:
             self.x += distance * math.cos(self.yaw)
             self.y += distance * math.sin(self.yaw)
         if self.start_yaw is None:
-            self.start_yaw = self.yaw
+            self.start_yaw, self.start_x, self.start_y = self.yaw, self.x, self.y
         if self.history and outcome.progress is not None:
             skill, magnitude, _ = self.history[-1]
             self.history[-1] = (skill, magnitude, outcome.progress)

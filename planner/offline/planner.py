@@ -82,7 +82,7 @@ class OfflinePlanner(Planner):
         memory.update(observation.pose, outcome, self._nominal(memory))
         scene = self._perception.judge(observation.rgb, observation.depth, observation.intrinsics)
         if scene.goal is not None:
-            memory.saw_goal(scene.goal.bearing)
+            memory.saw_goal(scene.goal.bearing, scene.goal.distance)
         choice = self._strategy.choose(scene, memory)
         text = compose(choice, outcome, scene, memory)
         if choice.turn_side is not None:

@@ -107,7 +107,10 @@ class OfflineSettings(BaseModel):
         default=12, ge=1, description="Fewest red pixels (at 320x240) that count as the toy."
     )
     goal_bearing_tolerance: float = Field(
-        default=0.22, gt=0, description="Toy within this bearing of straight ahead: walk toward it."
+        default=0.4,
+        gt=0,
+        description="Toy within this bearing of straight ahead: walk toward it (over half a "
+        "Small turn, 0.75 rad, or turning toward it would overshoot back and forth).",
     )
 
     # --- noticing being stuck -------------------------------------------------------------

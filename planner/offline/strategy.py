@@ -38,6 +38,9 @@ CLIMB_DISTANCE = 2.0
 OVERHANG_DEPTH = 0.6
 #: forward distance to cover after turning away before turning back to look
 LOOK_BACK_AFTER = 0.8
+#: rejoin the start line this far ahead (pure pursuit), cutting back at most MAX_CUT_BACK
+PURSUIT_DISTANCE = 1.5
+MAX_CUT_BACK = 1.0
 #: turning further than this from the way forward means this side is not working
 MAX_DETOUR = 1.9
 
@@ -99,9 +102,17 @@ class Strategy:
         command = self.table.command(skill, magnitude)
         return command.yaw_speed * command.duration
 
+    def target(self, memory: Memory) -> float:
+        return memory.target_heading(GOAL_MEMORY_STEPS, PURSUIT_DISTANCE, MAX_CUT_BACK)
+
     def choose(self, scene: Scene, memory: Memory) -> Choice:
         """The next skill for this scene, given what the episode has shown so far."""
         choice = self._choose(scene, memory)
+        if self._dithering(memory, choice):
+            ahead = self.forward(scene, memory, scene.ahead)
+            if ahead.skill not in TURN_SKILLS:
+                ahead.reason = f"turning back and forth does not help; {ahead.reason}"
+                choice = ahead
         if memory.banned is not None and choice.skill is memory.banned:
             choice = self.go_around(
                 scene,
@@ -113,6 +124,19 @@ class Strategy:
                 side = -1 if choice.skill is Skill.LEFT else 1
                 choice = Choice(side_skill(side), S, f"{choice.reason}; turn the other way")
         return choice
+
+    @staticmethod
+    def _dithering(memory: Memory, choice: Choice) -> bool:
+        """Would this be the third turn in a row alternating left and right?"""
+        recent = [skill for skill, _, _ in memory.history[-2:]]
+        if len(recent) < 2 or choice.skill not in TURN_SKILLS:
+            return False
+        return (
+            recent[0] in TURN_SKILLS
+            and recent[1] in TURN_SKILLS
+            and recent[0] is not recent[1]
+            and choice.skill is recent[0]
+        )
 
     def _choose(self, scene: Scene, memory: Memory) -> Choice:
         last = memory.last
@@ -206,10 +230,10 @@ class Strategy:
         blocked = (
             ahead.kind in (ObstacleKind.BLOCKED, ObstacleKind.LOW_OVERHANG) and ahead.distance < 0.8
         )
-        if blocked:
-            return self.back_off(memory, f"dead end under the overhang: {describe_path(ahead)}")
         needed = OVERHANG_DEPTH + self.s.robot_length
-        if memory.crawled < needed or ahead.kind is ObstacleKind.OVERHANG:
+        if blocked and memory.crawled < needed:
+            return self.back_off(memory, f"dead end under the overhang: {describe_path(ahead)}")
+        if not blocked and (memory.crawled < needed or ahead.kind is ObstacleKind.OVERHANG):
             remaining = max(needed - memory.crawled, 0.3)
             return Choice(
                 Skill.CRAWL,
@@ -274,7 +298,7 @@ class Strategy:
 
     def turn_back(self, scene: Scene, memory: Memory) -> Choice | None:
         """Turn back toward the way forward once the detour has carried the robot on."""
-        target = memory.target_heading(GOAL_MEMORY_STEPS)
+        target = self.target(memory)
         if abs(target) <= self.s.heading_tolerance:
             return None
         last = memory.last
@@ -321,8 +345,14 @@ class Strategy:
         radius = self.s.place_radius
         if not scene.has_depth:
             return self.blind(memory)
+        if path.kind is ObstacleKind.NONE and path.distance < 1.0:
+            return self.go_around(
+                scene, memory, f"no ground is visible beyond {path.distance:.1f} m ahead"
+            )
         if path.kind is ObstacleKind.NONE:
             magnitude = self.walk_magnitude(path.distance)
+            if abs(self.target(memory)) > self.s.heading_tolerance:
+                magnitude = S  # on a detour: only far enough to pass the obstacle's edge
             return Choice(
                 Skill.WALK,
                 magnitude,
@@ -358,7 +388,7 @@ class Strategy:
 
     def go_around(self, scene: Scene, memory: Memory, why: str) -> Choice:
         """Turn toward the free heading nearest the way forward, keeping to one side."""
-        target = memory.target_heading(GOAL_MEMORY_STEPS)
+        target = self.target(memory)
         options = [p for p in scene.paths if p.heading != 0.0 and self.passable(p, memory)]
         side = memory.turn_side
         if options:

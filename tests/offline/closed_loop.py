@@ -1,0 +1,99 @@
+"""The offline planner driving `SimRobot` directly: observe -> decide -> execute, single life.
+
+This is the loop the episode runner runs, cut down to what a planner evaluation needs: the
+paper's 100 s budget of executed skill seconds (the last skill is cut at the budget), success
+when the backend reports the goal reached. Also a command-line tool for tuning:
+
+    .venv/bin/python -m tests.offline.closed_loop --seeds 100-104 [--course outdoor-1] [-v]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import statistics
+from dataclasses import dataclass, field
+
+from planner.offline import OfflinePlanner
+from planner.skills import load_skill_table
+from robot_driver.sim import SimRobot
+from vlmpc_types import Magnitude, Skill
+
+COURSES = ("indoor-1", "indoor-2", "outdoor-1", "outdoor-2", "outdoor-3")
+BUDGET_S = 100.0
+
+
+@dataclass(slots=True)
+class Episode:
+    course: str
+    seed: int
+    success: bool = False
+    seconds: float = 0.0
+    steps: list[tuple[Skill, Magnitude, str]] = field(default_factory=list)
+
+    @property
+    def scored_seconds(self) -> float:
+        """The paper's time: executed skill seconds, a failure counts as the full budget."""
+        return self.seconds if self.success else BUDGET_S
+
+
+async def run_episode(course: str, seed: int, budget: float = BUDGET_S) -> Episode:
+    table = load_skill_table("paper")
+    planner = OfflinePlanner()
+    episode = Episode(course, seed)
+    async with SimRobot(course, seed=seed) as robot:
+        while episode.seconds < budget - 1e-6:
+            observation = await robot.observe()
+            decision = await planner.decide(observation)
+            assert decision.skill is not None and decision.magnitude is not None
+            command = table.command(decision.skill, decision.magnitude)
+            remaining = budget - episode.seconds
+            if command.duration > remaining:
+                command = command.with_changes(duration=remaining)
+            result = await robot.execute(command)
+            planner.observe_result(result)
+            episode.seconds += result.seconds
+            episode.steps.append((decision.skill, decision.magnitude, decision.raw[0]))
+            if result.goal_reached:
+                episode.success = True
+                break
+    return episode
+
+
+def summary(episodes: list[Episode]) -> tuple[float, float]:
+    """(success rate, median scored seconds)."""
+    rate = sum(e.success for e in episodes) / len(episodes)
+    return rate, statistics.median(e.scored_seconds for e in episodes)
+
+
+def _seeds(text: str) -> list[int]:
+    if "-" in text:
+        low, high = text.split("-")
+        return list(range(int(low), int(high) + 1))
+    return [int(s) for s in text.split(",")]
+
+
+async def _main(courses: list[str], seeds: list[int], verbose: bool) -> None:
+    for course in courses:
+        episodes = []
+        for seed in seeds:
+            episode = await run_episode(course, seed)
+            episodes.append(episode)
+            path = " ".join(f"{s.value[:2]}{m.value[0]}" for s, m, _ in episode.steps)
+            print(f"{course} seed {seed}: {'OK ' if episode.success else 'FAIL'} "
+                  f"{episode.seconds:5.1f} s  {path}")
+            if verbose and not episode.success:
+                for i, (skill, magnitude, text) in enumerate(episode.steps):
+                    analysis = text.split("## Analysis:")[1].split("##")[0].strip()
+                    print(f"  [{i}] {skill.value} {magnitude.value}: {analysis}")
+        rate, median = summary(episodes)
+        print(f"== {course}: success {rate:.0%}, median {median:.1f} s")
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description="offline planner closed loop in the sim")
+    parser.add_argument("--course", action="append")
+    parser.add_argument("--seeds", default="100-104")
+    parser.add_argument("-v", "--verbose", action="store_true")
+    args = parser.parse_args()
+    asyncio.run(_main(args.course or list(COURSES), _seeds(args.seeds), args.verbose))
