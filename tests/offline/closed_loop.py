@@ -80,8 +80,10 @@ async def _main(courses: list[str], seeds: list[int], verbose: bool) -> None:
             episode = await run_episode(course, seed)
             episodes.append(episode)
             path = " ".join(f"{s.value[:2]}{m.value[0]}" for s, m, _ in episode.steps)
-            print(f"{course} seed {seed}: {'OK ' if episode.success else 'FAIL'} "
-                  f"{episode.seconds:5.1f} s  {path}")
+            print(
+                f"{course} seed {seed}: {'OK ' if episode.success else 'FAIL'} "
+                f"{episode.seconds:5.1f} s  {path}"
+            )
             if verbose and not episode.success:
                 for i, (skill, magnitude, text) in enumerate(episode.steps):
                     analysis = text.split("## Analysis:")[1].split("##")[0].strip()
