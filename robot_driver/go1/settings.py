@@ -1,0 +1,96 @@
+"""Settings for the Go1 driver: addresses, stream rate, watchdog times and command limits.
+
+Plain pydantic models: the server nests `Go1Settings` into its pydantic-settings tree
+(`VLMPC_GO1__NETWORK=wifi`, ...). Nothing here opens a socket.
+"""
+
+from __future__ import annotations
+
+import enum
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from vlmpc_types import Gait
+
+#: The robot's high-level controller on the wired network (robot's own Ethernet switch).
+WIRED_HOST = "192.168.123.161"
+#: The same controller seen through the robot's Wi-Fi access point.
+WIFI_HOST = "192.168.12.1"
+HIGH_LEVEL_PORT = 8082
+#: Local port of Unitree's examples and the paper's code; 0 picks a free one.
+DEFAULT_LOCAL_PORT = 8080
+
+
+class Network(enum.StrEnum):
+    """How this machine reaches the robot; picks the default robot address."""
+
+    WIRED = "wired"
+    WIFI = "wifi"
+
+
+class GaitLimits(BaseModel):
+    """Velocity ranges one gait accepts (comm.h comments for the Go1 controller)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    vx_min: float
+    vx_max: float
+    vy_max: float = Field(ge=0)
+    yaw_speed_max: float = Field(ge=0)
+
+
+def _default_gaits() -> dict[Gait, GaitLimits]:
+    trot = GaitLimits(vx_min=-1.1, vx_max=1.5, vy_max=1.0, yaw_speed_max=4.0)
+    return {
+        Gait.IDLE: trot,
+        Gait.TROT: trot,
+        Gait.TROT_RUNNING: GaitLimits(vx_min=-2.5, vx_max=3.5, vy_max=1.0, yaw_speed_max=4.0),
+        Gait.CLIMB_STAIR: GaitLimits(vx_min=-0.2, vx_max=0.25, vy_max=0.15, yaw_speed_max=0.7),
+        Gait.TROT_OBSTACLE: trot,
+    }
+
+
+class Go1Limits(BaseModel):
+    """What the driver lets through; anything outside is clamped and logged once per skill.
+
+    Body height is a delta from the controller's default (0.31 m): -0.13 to +0.03 m. The paper's
+    Crawl (-0.3 m) and Climb (0.6 m/s in the stair gait) lie outside the documented ranges;
+    widen these only for a robot whose firmware is known to accept more.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    body_height_min: float = -0.13
+    body_height_max: float = 0.03
+    gaits: dict[Gait, GaitLimits] = Field(default_factory=_default_gaits)
+
+
+class Go1Settings(BaseModel):
+    """Where the robot is and how the driver talks to it."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    network: Network = Network.WIRED
+    #: Overrides the network's default robot address (the emulator: 127.0.0.1).
+    robot_host: str | None = None
+    robot_port: int = Field(default=HIGH_LEVEL_PORT, ge=1, le=65535)
+    local_host: str = "0.0.0.0"
+    local_port: int = Field(default=DEFAULT_LOCAL_PORT, ge=0, le=65535)
+    #: Command stream rate. Unitree's examples send every 2 ms; the paper's code every 30 ms.
+    rate_hz: float = Field(default=500.0, ge=10.0, le=1000.0)
+    #: connect() fails when no valid HighState arrives within this time.
+    connect_timeout: float = Field(default=2.0, gt=0)
+    #: Motion stops when the newest HighState is older than this (link gone, robot off).
+    state_timeout: float = Field(default=0.25, gt=0)
+    #: Motion stops when the event loop has not ticked for this long (stalled loop).
+    loop_stall_timeout: float = Field(default=0.1, gt=0)
+    #: An open-ended `drive()` stops when the caller has not fed it for this long.
+    feed_timeout: float = Field(default=0.3, gt=0)
+    limits: Go1Limits = Field(default_factory=Go1Limits)
+
+    def robot_address(self) -> tuple[str, int]:
+        """(host, port) of the robot's high-level controller."""
+        if self.robot_host is not None:
+            return self.robot_host, self.robot_port
+        host = WIRED_HOST if self.network is Network.WIRED else WIFI_HOST
+        return host, self.robot_port

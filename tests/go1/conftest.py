@@ -1,0 +1,35 @@
+"""Fixtures: an emulator on 127.0.0.1 (free port) and a driver pointed at it."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+
+import pytest
+
+from robot_driver.go1.driver import Go1Driver
+from robot_driver.go1.emulator import Go1Emulator
+from robot_driver.go1.settings import Go1Settings
+
+
+def loopback_settings(port: int, **overrides: object) -> Go1Settings:
+    """Driver settings for an emulator on loopback; never a 192.168.x address in tests."""
+    values: dict[str, object] = {
+        "robot_host": "127.0.0.1",
+        "robot_port": port,
+        "local_host": "127.0.0.1",
+        "local_port": 0,
+    }
+    values.update(overrides)
+    return Go1Settings.model_validate(values)
+
+
+@pytest.fixture
+async def emulator() -> AsyncIterator[Go1Emulator]:
+    async with Go1Emulator(port=0) as emu:
+        yield emu
+
+
+@pytest.fixture
+async def driver(emulator: Go1Emulator) -> AsyncIterator[Go1Driver]:
+    async with Go1Driver(loopback_settings(emulator.address[1])) as drv:
+        yield drv
