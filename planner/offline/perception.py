@@ -55,6 +55,8 @@ class PathReport:
     `heading` is radians from straight ahead (positive left). `distance` is to the first cell
     that blocks walking (or how far the corridor was seen when nothing does). `top` is the
     highest point of that obstacle below the walking clearance, `underside` its lowest point.
+    For an overhang, `closed` is how far past its front something too low to crawl under stands
+    (seen through the gap beneath it: a dead end), None when the space beneath looks open.
     """
 
     heading: float
@@ -63,6 +65,7 @@ class PathReport:
     top: float = 0.0
     underside: float = 0.0
     seen: float = 0.0
+    closed: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -253,15 +256,21 @@ class Perception:
         window &= has_obstacle
         highest = float(top[window].max()) - level
         lowest = float(bottom[window].min()) - level
+        closed = None
         if lowest >= s.crawl_clearance:
             kind = ObstacleKind.OVERHANG
+            beyond = (corridor.distance > front + s.obstacle_depth) & has_obstacle
+            beyond &= corridor.distance <= front + s.dead_end_depth
+            beyond &= bottom - level < s.crawl_clearance
+            if beyond.any():
+                closed = float(corridor.distance[np.flatnonzero(beyond)[0]]) - front
         elif highest <= s.climbable_height:
             kind = ObstacleKind.CLIMBABLE
         elif lowest > s.climbable_height:
             kind = ObstacleKind.LOW_OVERHANG
         else:
             kind = ObstacleKind.BLOCKED
-        return PathReport(heading, front, kind, highest, lowest, seen_far)
+        return PathReport(heading, front, kind, highest, lowest, seen_far, closed)
 
     def find_goal(
         self,

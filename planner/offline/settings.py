@@ -84,6 +84,12 @@ class OfflineSettings(BaseModel):
         gt=0,
         description="How far past its front edge an obstacle is judged as one piece.",
     )
+    dead_end_depth: float = Field(
+        default=1.4,
+        gt=0,
+        description="Something too low to crawl under this far past an overhang's front, seen "
+        "through the gap, makes the space under it a dead end (a couch with a closed back).",
+    )
     scan_half_angle: float = Field(
         default=0.6,
         gt=0,

@@ -80,6 +80,11 @@ def describe_path(path: PathReport) -> str:
     where = f"{path.distance:.2f} m ahead"
     if path.kind is ObstacleKind.CLIMBABLE:
         return f"obstacle {where}, {path.top:.2f} m high: climbable"
+    if path.kind is ObstacleKind.OVERHANG and path.closed is not None:
+        return (
+            f"overhang {where} with {path.underside:.2f} m clearance, but closed "
+            f"{path.closed:.1f} m in: a dead end"
+        )
     if path.kind is ObstacleKind.OVERHANG:
         return f"overhang {where} with {path.underside:.2f} m clearance underneath: crawlable"
     if path.kind is ObstacleKind.LOW_OVERHANG:
@@ -211,8 +216,10 @@ class Strategy:
                 )
             return self.go_around(scene, memory, "walking made no progress")
         if failed is Skill.CLIMB:
-            if ahead.kind is ObstacleKind.OVERHANG and not memory.failed_here(
-                Skill.CRAWL, self.s.place_radius
+            if (
+                ahead.kind is ObstacleKind.OVERHANG
+                and ahead.closed is None
+                and not memory.failed_here(Skill.CRAWL, self.s.place_radius)
             ):
                 return self.crawl(ahead, "climbing made no progress but there is room below")
             return self.go_around(scene, memory, "climbing made no progress")
@@ -335,7 +342,7 @@ class Strategy:
             return path.distance >= 1.0
         if path.kind is ObstacleKind.CLIMBABLE:
             return not memory.failed_here(Skill.CLIMB, self.s.place_radius)
-        if path.kind is ObstacleKind.OVERHANG:
+        if path.kind is ObstacleKind.OVERHANG and path.closed is None:
             return not memory.failed_here(Skill.CRAWL, self.s.place_radius)
         return path.distance >= self.distance(Skill.WALK, S) + WALL_MARGIN + 0.3
 
@@ -361,7 +368,7 @@ class Strategy:
                 ["an obstacle may appear that the camera cannot see yet"],
             )
         climb_ok = not memory.failed_here(Skill.CLIMB, radius)
-        crawl_ok = not memory.failed_here(Skill.CRAWL, radius)
+        crawl_ok = not memory.failed_here(Skill.CRAWL, radius) and path.closed is None
         if path.kind is ObstacleKind.CLIMBABLE and climb_ok:
             if path.distance <= CLIMB_DISTANCE:
                 return Choice(
@@ -375,7 +382,9 @@ class Strategy:
             if path.distance <= self.distance(Skill.CRAWL, L):
                 return self.crawl(path, seen)
         elif path.distance < self.distance(Skill.WALK, S) + WALL_MARGIN:
-            if path.kind in (ObstacleKind.CLIMBABLE, ObstacleKind.OVERHANG):
+            if path.kind is ObstacleKind.CLIMBABLE or (
+                path.kind is ObstacleKind.OVERHANG and path.closed is None
+            ):
                 seen += ", but that failed here before"
             return self.go_around(scene, memory, seen)
         approach = max(path.distance - WALL_MARGIN, 0.0)

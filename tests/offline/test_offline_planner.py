@@ -247,3 +247,10 @@ def test_gentle_ramp_is_walked_up_not_avoided() -> None:
     ramp = [syn.Box(0.8 + 0.04 * k, 3.0, -1.5, 1.5, 0.0, 0.01 * (k + 1)) for k in range(30)]
     decision = decide(ramp)
     assert decision.skill in (Skill.WALK, Skill.CLIMB)
+
+
+def test_overhang_closed_at_the_back_is_a_dead_end_not_crawled() -> None:
+    couch = [syn.overhang(0.9, underside=0.28, depth=0.9), syn.Box(1.6, 1.8, -1.0, 1.0, 0.0, 0.42)]
+    decision = decide(couch)
+    assert decision.skill in (Skill.LEFT, Skill.RIGHT)
+    assert "a dead end" in decision.raw[0]
