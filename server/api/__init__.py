@@ -1,0 +1,1 @@
+"""The HTTP face of the service: REST, WebSocket, metrics and the dashboard's static files."""

@@ -1,0 +1,62 @@
+"""The one place that turns errors into HTTP responses and WebSocket close codes.
+
+ServiceError subclasses carry their status. Planner errors met outside a running episode (e.g.
+building a client) are 422 for bad specs and 502 for a model that failed; robot errors are 503.
+`BadRequestError` is answered in the same shape as FastAPI's validation errors, so a client
+handles one 422 format.
+"""
+
+from __future__ import annotations
+
+import logging
+
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse
+
+from planner.errors import ModelSpecError, PlannerError, PromptError
+from robot_driver.errors import RobotError
+from server.errors import AuthError, BadRequestError, ServiceError
+
+log = logging.getLogger(__name__)
+
+
+def status_and_reason(exc: Exception) -> tuple[int, str]:
+    """HTTP status and the reason to show for any error the API can meet."""
+    if isinstance(exc, ServiceError):
+        return exc.status_code, exc.reason
+    if isinstance(exc, ModelSpecError | PromptError):
+        return 422, str(exc)
+    if isinstance(exc, PlannerError):
+        return 502, f"model: {exc}"
+    if isinstance(exc, RobotError):
+        return 503, f"robot: {exc}"
+    return 500, "internal error"
+
+
+def ws_close_code(exc: Exception) -> int:
+    if isinstance(exc, ServiceError):
+        return exc.ws_close_code
+    status, _ = status_and_reason(exc)
+    return 4000 + status if status < 500 else 1011
+
+
+def error_response(exc: Exception) -> JSONResponse:
+    status, reason = status_and_reason(exc)
+    if isinstance(exc, BadRequestError):
+        loc = ["body", exc.field] if exc.field else ["body"]
+        body: dict[str, object] = {"detail": [{"loc": loc, "msg": reason, "type": "value_error"}]}
+    else:
+        body = {"detail": reason}
+    headers = {"WWW-Authenticate": "Bearer"} if isinstance(exc, AuthError) else None
+    return JSONResponse(body, status_code=status, headers=headers)
+
+
+def install(app: FastAPI) -> None:
+    async def handle(_request: Request, exc: Exception) -> JSONResponse:
+        status, _ = status_and_reason(exc)
+        if status >= 500:
+            log.error("request failed: %s", exc, exc_info=exc)
+        return error_response(exc)
+
+    for kind in (ServiceError, PlannerError, RobotError):
+        app.add_exception_handler(kind, handle)

@@ -1,0 +1,118 @@
+"""What can be chosen (backends, courses, methods, models), health and metrics."""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Depends, Path, Query, Response
+from sqlalchemy.engine import make_url
+
+from server.api.deps import services
+from server.api.services import Services
+from server.errors import NotFoundError
+from server.metrics import CONTENT_TYPE_LATEST
+from server.schemas import (
+    BackendInfo,
+    CourseInfo,
+    CourseMap,
+    ErrorBody,
+    Health,
+    MethodInfo,
+    ModelInfo,
+)
+
+router = APIRouter(tags=["meta"])
+Svc = Annotated[Services, Depends(services)]
+
+
+def _version() -> str:
+    try:
+        return version("vlmpc")
+    except PackageNotFoundError:
+        return "0+unknown"
+
+
+@router.get("/api/backends", response_model=list[BackendInfo], summary="Robot backends")
+async def list_backends(svc: Svc) -> list[dict[str, Any]]:
+    return [
+        BackendInfo(
+            name=e.name,
+            physical=e.physical,
+            description=e.description,
+            available=e.available(),
+            courses=e.courses(),
+        ).model_dump()
+        for e in svc.backends.entries()
+    ]
+
+
+@router.get("/api/courses", response_model=list[CourseInfo], summary="Simulated courses")
+async def list_courses(svc: Svc) -> list[dict[str, Any]]:
+    return [
+        CourseInfo(name=name, backend=e.name).model_dump()
+        for e in svc.backends.entries()
+        if e.course_map is not None
+        for name in e.courses()
+    ]
+
+
+@router.get(
+    "/api/courses/{name}",
+    response_model=CourseMap,
+    responses={404: {"model": ErrorBody, "description": "Unknown course."}},
+    summary="A course's map: start, goal and obstacle footprints (world metres)",
+)
+async def course_map(
+    svc: Svc,
+    name: Annotated[str, Path(min_length=1, max_length=64)],
+    seed: Annotated[int | None, Query(ge=0, le=2**31 - 1)] = None,
+) -> dict[str, Any]:
+    for entry in svc.backends.entries():
+        if entry.course_map is not None and name in entry.courses():
+            return {"name": name, "data": entry.course_map(name, seed)}
+    raise NotFoundError(f"no course {name!r}")
+
+
+@router.get("/api/methods", response_model=list[MethodInfo], summary="Planner methods")
+async def list_methods(svc: Svc) -> list[dict[str, Any]]:
+    default = svc.planners.default_method(svc.settings)
+    return [
+        MethodInfo(
+            name=e.name,
+            uses_model=e.uses_model,
+            description=e.description,
+            default=e.name == default,
+        ).model_dump()
+        for e in svc.planners.entries()
+    ]
+
+
+@router.get("/api/models", response_model=list[ModelInfo], summary="Configured model specs")
+async def list_models(svc: Svc) -> list[dict[str, Any]]:
+    specs = list(svc.settings.models.specs)
+    default = svc.settings.defaults.model
+    if default and default not in specs:
+        specs.insert(0, default)
+    return [ModelInfo(spec=s, default=s == default).model_dump() for s in specs]
+
+
+@router.get("/healthz", response_model=Health, summary="Liveness and database revision")
+async def healthz(svc: Svc) -> dict[str, Any]:
+    return Health(
+        status="ok",
+        version=_version(),
+        database=make_url(svc.settings.resolved_database_url).get_backend_name(),
+        revision=svc.revision,
+        active_episodes=svc.manager.active_count(),
+    ).model_dump()
+
+
+@router.get(
+    "/metrics",
+    response_class=Response,
+    responses={200: {"content": {"text/plain": {}}, "description": "Prometheus text format."}},
+    summary="Prometheus metrics",
+)
+async def metrics(svc: Svc) -> Response:
+    return Response(svc.metrics.render(), media_type=CONTENT_TYPE_LATEST)

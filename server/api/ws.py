@@ -1,0 +1,155 @@
+"""WebSocket `/ws/episodes/{id}`: a snapshot, then the episode's events; control with the token.
+
+On connect the client first gets `{"type": "snapshot", "episode": {... "steps": [...]}, "seq": N}`
+(the episode as `GET /api/episodes/{id}` returns it and the last event sequence number), then
+every event as JSON. A `frame` event is followed by one binary message: its JPEG. Events with
+`seq <= N` are already in the snapshot; steps may arrive twice around the snapshot (dedupe by
+`step`). When the episode ends the server closes with 1000.
+
+Watching needs no token. To control, authenticate with an `Authorization: Bearer` header on
+the handshake, or (browsers cannot set headers) send `{"type": "auth", "token": "..."}` first.
+Commands: `{"type": "stop" | "estop" | "pause" | "resume" | "success"}`,
+`{"type": "override", "enabled": true}`, `{"type": "decision", "action": "approve" | "replace"
+| "skip", "skill": "Crawl", "magnitude": "Small"}`; each gets `{"type": "ack", "command": ...}`
+or `{"type": "command_error", "command": ..., "status": 409, "detail": "..."}`.
+
+Close codes: 4404 unknown episode, 4401 wrong token, 1013 the client fell too far behind
+(reconnect for a new snapshot), 1000 episode ended.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+from typing import Any
+
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from pydantic import ValidationError
+
+from server.api.deps import bearer_from_headers, token_ok
+from server.api.episodes import load_detail
+from server.api.errors import status_and_reason, ws_close_code
+from server.api.services import Services
+from server.errors import AuthError, BadRequestError, NotFoundError, ServiceError
+from server.events import EpisodeStateEvent, FrameEvent, SubscriberOverflowError, Subscription
+from server.runner.episode import OperatorChoice
+from server.schemas import OperatorDecision
+from server.state import EpisodeState
+
+log = logging.getLogger(__name__)
+router = APIRouter()
+
+CLOSE_NORMAL = 1000
+CLOSE_TRY_AGAIN = 1013
+SIMPLE_COMMANDS = ("stop", "estop", "pause", "resume", "success")
+
+
+@router.websocket("/ws/episodes/{episode_id}")
+async def episode_socket(websocket: WebSocket, episode_id: str) -> None:
+    svc: Services = websocket.app.state.services
+    await websocket.accept()
+    authorized = token_ok(bearer_from_headers(websocket), svc.token)
+    subscription = svc.bus.subscribe(episode_id)
+    try:
+        try:
+            snapshot = await load_detail(svc, episode_id)
+        except NotFoundError as exc:
+            await websocket.close(code=exc.ws_close_code, reason=exc.reason)
+            return
+        await websocket.send_json(
+            {"type": "snapshot", "episode": snapshot, "seq": svc.bus.last_seq(episode_id)}
+        )
+        if EpisodeState(snapshot["state"]).terminal and svc.manager.runner(episode_id) is None:
+            await websocket.close(code=CLOSE_NORMAL, reason="episode has ended")
+            return
+        sender = asyncio.create_task(_send_events(websocket, subscription))
+        receiver = asyncio.create_task(_receive_commands(websocket, svc, episode_id, authorized))
+        done, pending = await asyncio.wait({sender, receiver}, return_when=asyncio.FIRST_COMPLETED)
+        for task in pending:
+            task.cancel()
+        for task in pending:
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
+        for task in done:
+            if not task.cancelled() and task.exception() is not None:
+                log.debug("websocket %s ended: %r", episode_id, task.exception())
+    except WebSocketDisconnect:
+        pass
+    finally:
+        subscription.close()
+
+
+async def _send_events(websocket: WebSocket, subscription: Subscription) -> None:
+    try:
+        async for event in subscription:
+            await websocket.send_text(event.model_dump_json())
+            if isinstance(event, FrameEvent):
+                await websocket.send_bytes(event.jpeg)
+            elif isinstance(event, EpisodeStateEvent) and EpisodeState(event.state).terminal:
+                await websocket.close(code=CLOSE_NORMAL, reason=f"episode {event.state}")
+                return
+    except SubscriberOverflowError as exc:
+        await websocket.close(code=CLOSE_TRY_AGAIN, reason=str(exc))
+
+
+async def _receive_commands(
+    websocket: WebSocket, svc: Services, episode_id: str, authorized: bool
+) -> None:
+    while True:
+        message = await websocket.receive_json()
+        command = message.get("type") if isinstance(message, dict) else None
+        if command == "auth":
+            if not token_ok(str(message.get("token", "")), svc.token):
+                error = AuthError("wrong token")
+                await websocket.close(code=error.ws_close_code, reason=error.reason)
+                return
+            authorized = True
+            await websocket.send_json({"type": "ack", "command": "auth"})
+            continue
+        try:
+            if not authorized:
+                raise AuthError("control needs the token: send {'type': 'auth', 'token': ...}")
+            await _apply(svc, episode_id, command, message)
+        except (ServiceError, ValidationError) as exc:
+            status, reason = (
+                (422, str(exc)) if isinstance(exc, ValidationError) else status_and_reason(exc)
+            )
+            await websocket.send_json(
+                {"type": "command_error", "command": command, "status": status, "detail": reason}
+            )
+            continue
+        except Exception as exc:
+            await websocket.close(code=ws_close_code(exc), reason="internal error")
+            raise
+        await websocket.send_json({"type": "ack", "command": command})
+
+
+async def _apply(svc: Services, episode_id: str, command: Any, message: dict[str, Any]) -> None:
+    manager = svc.manager
+    if command in ("stop", "estop"):
+        await manager.stop(episode_id, estop=command == "estop")
+    elif command == "pause":
+        await manager.pause(episode_id)
+    elif command == "resume":
+        await manager.resume(episode_id)
+    elif command == "success":
+        await manager.mark_success(episode_id)
+    elif command == "override":
+        enabled = message.get("enabled")
+        if not isinstance(enabled, bool):
+            raise BadRequestError("override needs enabled: true or false", field="enabled")
+        await manager.set_override(episode_id, enabled)
+    elif command == "decision":
+        body = OperatorDecision.model_validate(
+            {k: v for k, v in message.items() if k != "type"}, strict=False
+        )
+        await manager.choose(
+            episode_id, OperatorChoice(body.action, skill=body.skill, magnitude=body.magnitude)
+        )
+    else:
+        raise BadRequestError(
+            f"unknown command {command!r}; expected auth, {', '.join(SIMPLE_COMMANDS)}, "
+            "override or decision",
+            field="type",
+        )

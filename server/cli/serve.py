@@ -1,0 +1,78 @@
+"""`vlmpc serve`: the service on the sim with the default planner; prints the URL and token."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from server.errors import DatabaseBehindError
+from server.settings import Settings, get_settings
+
+
+def settings_with(
+    *, host: str | None = None, port: int | None = None, data_dir: Path | None = None
+) -> Settings:
+    """The configured settings with the command-line overrides on top."""
+    base = get_settings()
+    overrides: dict[str, Any] = {}
+    if data_dir is not None:
+        overrides["data_dir"] = data_dir
+    server = {k: v for k, v in (("host", host), ("port", port)) if v is not None}
+    updated = base.model_copy(update=overrides)
+    if server:
+        updated = updated.model_copy(update={"server": base.server.model_copy(update=server)})
+    return updated
+
+
+def serve(
+    host: str = typer.Option(None, help="Bind address (default 127.0.0.1)."),
+    port: int = typer.Option(None, help="Port (default 8000)."),
+    data_dir: Path = typer.Option(None, "--data-dir", help="Database, frames and token."),
+) -> None:
+    """Run the service: REST + WebSocket API and the dashboard."""
+    import uvicorn
+
+    from server.api.app import create_app
+    from server.api.services import load_or_create_token
+
+    settings = settings_with(host=host, port=port, data_dir=data_dir)
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    token = load_or_create_token(settings)
+    check_database(settings)
+    shown_host = "127.0.0.1" if settings.server.host in ("0.0.0.0", "") else settings.server.host
+    url = f"http://{shown_host}:{settings.server.port}/"
+    typer.echo(f"vlmpc dashboard: {url}   API docs: {url}docs")
+    typer.echo(f"token (Authorization: Bearer …): {token}")
+    config = uvicorn.Config(
+        create_app(settings),
+        host=settings.server.host,
+        port=settings.server.port,
+        log_level=settings.log_level,
+        ws="websockets-sansio",
+        lifespan="on",
+    )
+    uvicorn.Server(config).run()
+
+
+def check_database(settings: Settings) -> None:
+    """Migrate the default SQLite database, or refuse a database that is behind (exit 2)."""
+    import asyncio
+
+    from server.db.engine import is_sqlite, make_engine
+    from server.db.migrate import ensure_schema
+
+    async def check() -> None:
+        url = settings.resolved_database_url
+        engine = make_engine(url)
+        try:
+            await ensure_schema(engine, auto_upgrade=is_sqlite(url))
+        finally:
+            await engine.dispose()
+
+    try:
+        asyncio.run(check())
+    except DatabaseBehindError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from exc

@@ -1,0 +1,57 @@
+"""Errors of the service, each with the HTTP status and WebSocket close code it maps to.
+
+ServiceError
+├── NotFoundError            unknown episode, step, frame, course …        404 / 4404
+├── ConflictError            the robot is busy, a cap is reached           409 / 4409
+│   └── InvalidTransitionError  e.g. resume an episode that is not paused  409 / 4409
+├── BadRequestError          a value the schema allows but we cannot use   422 / 4422
+├── AuthError                missing or wrong token                        401 / 4401
+└── DatabaseBehindError      the database needs `vlmpc db upgrade`         503
+
+Planner and robot_driver errors are converted in `server.api.errors`, the one handler.
+"""
+
+from __future__ import annotations
+
+
+class ServiceError(Exception):
+    status_code: int = 500
+    ws_close_code: int = 1011
+
+    @property
+    def reason(self) -> str:
+        return str(self) or type(self).__name__
+
+
+class NotFoundError(ServiceError):
+    status_code = 404
+    ws_close_code = 4404
+
+
+class ConflictError(ServiceError):
+    status_code = 409
+    ws_close_code = 4409
+
+
+class InvalidTransitionError(ConflictError):
+    pass
+
+
+class BadRequestError(ServiceError):
+    """A request value we cannot use; `field` names it (reported like a validation error)."""
+
+    status_code = 422
+    ws_close_code = 4422
+
+    def __init__(self, message: str, *, field: str | None = None) -> None:
+        super().__init__(message)
+        self.field = field
+
+
+class AuthError(ServiceError):
+    status_code = 401
+    ws_close_code = 4401
+
+
+class DatabaseBehindError(ServiceError):
+    status_code = 503

@@ -1,0 +1,273 @@
+"""The episodes this process runs: creation (defaults, validation, single-life rule), control,
+crash recovery at start and a clean stop of everything at shutdown.
+
+One active episode per physical robot backend; simulated episodes up to `max_sim_episodes`.
+A request beyond either limit is a ConflictError (HTTP 409).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import uuid
+from dataclasses import dataclass
+
+from sqlalchemy.ext.asyncio import AsyncSession, async_sessionmaker
+
+from planner.skills import PRESETS, SkillTableError, load_skill_table
+from server.backends import BackendRegistry, BackendSpec
+from server.db import repository as repo
+from server.db.frames import FrameStore
+from server.db.models import Episode
+from server.errors import BadRequestError, ConflictError, NotFoundError
+from server.events import EventBus
+from server.metrics import Metrics
+from server.planners import BuiltPlanner, PlannerRegistry, PlannerSpec
+from server.runner.episode import EpisodeConfig, EpisodeRunner, OperatorChoice
+from server.runner.recorder import Recorder
+from server.schemas import EpisodeCreate
+from server.settings import Settings
+from server.state import EpisodeState
+
+log = logging.getLogger(__name__)
+
+SHUTDOWN_REASON = "service shut down"
+RECOVERY_REASON = "interrupted: the service stopped while the episode ran"
+
+
+@dataclass(slots=True)
+class Active:
+    runner: EpisodeRunner
+    task: asyncio.Task[None]
+    built: BuiltPlanner
+    physical: bool
+
+
+class EpisodeManager:
+    def __init__(
+        self,
+        settings: Settings,
+        sessions: async_sessionmaker[AsyncSession],
+        bus: EventBus,
+        frames: FrameStore,
+        backends: BackendRegistry,
+        planners: PlannerRegistry,
+        metrics: Metrics | None = None,
+    ) -> None:
+        self.settings = settings
+        self.sessions = sessions
+        self.bus = bus
+        self.frames = frames
+        self.backends = backends
+        self.planners = planners
+        self.metrics = metrics
+        self.recorder = Recorder(sessions, frames)
+        self._active: dict[str, Active] = {}
+        self._lock = asyncio.Lock()
+
+    # ----------------------------------------------------------------- lifecycle
+    async def recover(self) -> list[str]:
+        """Mark episodes a crash left open as interrupted; their steps stay readable."""
+        async with self.sessions() as session:
+            ids = await repo.mark_interrupted(session, RECOVERY_REASON)
+            await session.commit()
+        if ids:
+            log.warning("marked %d episode(s) interrupted: %s", len(ids), ", ".join(ids))
+        return ids
+
+    async def shutdown(self) -> None:
+        """Stop every running episode (robots still, ends recorded) before the engine goes."""
+        active = list(self._active.values())
+        await asyncio.gather(
+            *(a.runner.stop(reason=SHUTDOWN_REASON) for a in active), return_exceptions=True
+        )
+        for a in active:
+            with contextlib.suppress(BaseException):
+                await asyncio.wait_for(a.task, 5)
+
+    # ----------------------------------------------------------------- creation
+    async def create(self, request: EpisodeCreate) -> Episode:
+        d = self.settings.defaults
+        backend_name = request.backend or d.backend
+        entry = self.backends.get(backend_name)
+        course: str | None = request.course
+        if entry.needs_course and course is None:
+            course = d.course
+        self.backends.validate_course(entry, course)
+        method = request.method or self.planners.default_method(self.settings)
+        method_entry = self.planners.get(method)
+        model = request.model or (d.model if method_entry.uses_model else None)
+        skill_table_name = request.skill_table or d.skill_table
+        if request.skill_table is not None and request.skill_table not in PRESETS:
+            raise BadRequestError(
+                f"unknown skill table {request.skill_table!r}; presets {list(PRESETS)}",
+                field="skill_table",
+            )
+        try:
+            skills = load_skill_table(skill_table_name)
+        except SkillTableError as exc:
+            raise BadRequestError(str(exc), field="skill_table") from exc
+        task_text = request.task or d.task
+        budget = request.budget_s or self.settings.runner.budget_s
+        episode_id = uuid.uuid4().hex
+
+        async with self._lock:
+            self._check_capacity(backend_name, entry.physical)
+            built = self.planners.build(
+                PlannerSpec(
+                    method=method,
+                    model=model,
+                    history=request.history or d.history,
+                    seed=request.seed,
+                    task=task_text,
+                    skill_table=skills,
+                    settings=self.settings,
+                )
+            )
+            try:
+                robot = entry.factory(
+                    BackendSpec(
+                        course=course,
+                        location=request.location,
+                        seed=request.seed,
+                        realtime=request.realtime,
+                        settings=self.settings,
+                    )
+                )
+                episode = Episode(
+                    id=episode_id,
+                    created_at=repo.utcnow(),
+                    state=EpisodeState.CREATED.value,
+                    backend=backend_name,
+                    course=course,
+                    location=request.location,
+                    method=method,
+                    model=model,
+                    history=request.history or d.history if method_entry.uses_model else None,
+                    skill_table=skills.name,
+                    task=task_text,
+                    budget_s=budget,
+                    seed=request.seed,
+                    realtime=request.realtime,
+                    override=request.override,
+                    success=False,
+                    skill_seconds=0.0,
+                    wall_seconds=0.0,
+                    model_seconds=0.0,
+                    step_count=0,
+                    prompt_tokens=0,
+                    completion_tokens=0,
+                )
+                async with self.sessions() as session:
+                    await repo.add_episode(session, episode)
+                    await session.commit()
+            except BaseException:
+                if built.aclose is not None:
+                    await built.aclose()
+                raise
+            runner = EpisodeRunner(
+                EpisodeConfig(
+                    id=episode_id,
+                    backend=backend_name,
+                    method=method,
+                    model=model,
+                    budget_s=budget,
+                    override=request.override,
+                    physical=entry.physical,
+                ),
+                robot,
+                built.planner,
+                skills,
+                self.bus,
+                self.recorder,
+                self.settings.runner,
+                self.metrics,
+            )
+            task = asyncio.create_task(self._drive(runner, built), name=f"episode-{episode_id}")
+            self._active[episode_id] = Active(runner, task, built, entry.physical)
+            if self.metrics is not None:
+                self.metrics.active.set(len(self._active))
+        return episode
+
+    def _check_capacity(self, backend: str, physical: bool) -> None:
+        if physical:
+            for episode_id, active in self._active.items():
+                if active.runner.config.backend == backend:
+                    raise ConflictError(
+                        f"the {backend} robot is busy with episode {episode_id} (single life)"
+                    )
+            return
+        simulated = sum(1 for a in self._active.values() if not a.physical)
+        if simulated >= self.settings.runner.max_sim_episodes:
+            raise ConflictError(
+                f"{simulated} simulated episodes are running; the cap is "
+                f"{self.settings.runner.max_sim_episodes}"
+            )
+
+    async def _drive(self, runner: EpisodeRunner, built: BuiltPlanner) -> None:
+        try:
+            await runner.run()
+        finally:
+            if built.aclose is not None:
+                with contextlib.suppress(Exception):
+                    await built.aclose()
+            self._active.pop(runner.id, None)
+            if self.metrics is not None:
+                self.metrics.active.set(len(self._active))
+
+    # ----------------------------------------------------------------- control
+    def runner(self, episode_id: str) -> EpisodeRunner | None:
+        active = self._active.get(episode_id)
+        return active.runner if active else None
+
+    def active_count(self) -> int:
+        return len(self._active)
+
+    async def _live_runner(self, episode_id: str) -> EpisodeRunner:
+        runner = self.runner(episode_id)
+        if runner is not None:
+            return runner
+        async with self.sessions() as session:
+            episode = await repo.get_episode(session, episode_id)
+        if episode is None:
+            raise NotFoundError(f"no episode {episode_id!r}")
+        raise ConflictError(f"episode {episode_id} is {episode.state}; it is not running")
+
+    async def stop(self, episode_id: str, *, estop: bool = False) -> None:
+        runner = self.runner(episode_id)
+        if runner is None:
+            await self._require(episode_id)
+            return
+        await runner.stop(estop=estop)
+
+    async def mark_success(self, episode_id: str) -> None:
+        await (await self._live_runner(episode_id)).mark_success()
+
+    async def pause(self, episode_id: str) -> None:
+        (await self._live_runner(episode_id)).pause()
+
+    async def resume(self, episode_id: str) -> None:
+        (await self._live_runner(episode_id)).resume()
+
+    async def set_override(self, episode_id: str, enabled: bool) -> None:
+        (await self._live_runner(episode_id)).set_override(enabled)
+        async with self.sessions() as session:
+            await repo.update_episode(session, episode_id, override=enabled)
+            await session.commit()
+
+    async def choose(self, episode_id: str, choice: OperatorChoice) -> None:
+        (await self._live_runner(episode_id)).choose(choice)
+
+    async def _require(self, episode_id: str) -> Episode:
+        async with self.sessions() as session:
+            episode = await repo.get_episode(session, episode_id)
+        if episode is None:
+            raise NotFoundError(f"no episode {episode_id!r}")
+        return episode
+
+    async def wait(self, episode_id: str) -> None:
+        """Wait until a running episode has ended (returns at once if it is not running)."""
+        active = self._active.get(episode_id)
+        if active is not None:
+            await asyncio.shield(active.task)

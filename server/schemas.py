@@ -1,0 +1,225 @@
+"""The API's request and response models (strict: wrong types are rejected, not coerced).
+
+Runner events embed the same step model, so the WebSocket and REST views of a step agree.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from server.db.models import Episode, Step
+from vlmpc_types import Magnitude, Skill
+
+Name = str
+
+
+class StrictModel(BaseModel):
+    model_config = ConfigDict(strict=True, extra="forbid")
+
+
+class EpisodeCreate(StrictModel):
+    """What to run; every field may be left out and then comes from the settings' defaults."""
+
+    backend: str | None = Field(default=None, max_length=32, description="sim, go1 or emulator.")
+    course: str | None = Field(
+        default=None, max_length=64, description="Sim course, e.g. indoor-1."
+    )
+    location: str | None = Field(
+        default=None, max_length=200, description="Real-world place (go1)."
+    )
+    method: str | None = Field(
+        default=None, max_length=32, description="vlm-pc, offline, random, …"
+    )
+    model: str | None = Field(
+        None, max_length=300, description="Model spec, e.g. openai:gpt-4o (VLM methods)."
+    )
+    history: str | None = Field(
+        default=None, max_length=64, description="History policy, e.g. full."
+    )
+    budget_s: float | None = Field(
+        default=None, gt=0, le=3600, description="Skill-time budget (s)."
+    )
+    seed: int | None = Field(default=None, ge=0, le=2**31 - 1)
+    task: str | None = Field(default=None, min_length=1, max_length=500)
+    skill_table: str | None = Field(default=None, max_length=32, description="Skill table preset.")
+    realtime: bool = Field(default=True, description="Sim at real-time pace (for watching).")
+    override: bool = Field(default=False, description="Operator approves or replaces each skill.")
+
+
+class OverrideToggle(StrictModel):
+    enabled: bool
+
+
+class OperatorDecision(StrictModel):
+    """Override mode: approve the proposal, replace it with another skill, or skip (no motion)."""
+
+    action: Literal["approve", "replace", "skip"]
+    skill: Skill | None = None
+    magnitude: Magnitude | None = None
+
+
+class ErrorBody(BaseModel):
+    detail: str
+
+
+class Proposal(BaseModel):
+    step: int
+    skill: str | None
+    magnitude: str | None
+    reasoning: str
+
+
+class ModelCallOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    attempt: int
+    model: str | None
+    reply: str
+    latency_s: float
+    usage: dict[str, Any]
+    error: str | None
+
+
+class StepOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    index: int
+    started_at: datetime
+    ended_at: datetime
+    source: str
+    proposed_skill: str | None
+    proposed_magnitude: str | None
+    skill: str | None
+    magnitude: str | None
+    progress: bool | None
+    reasoning: str
+    plan: list[Any]
+    usage: dict[str, Any]
+    error: str | None
+    decide_seconds: float
+    skill_seconds: float
+    wall_seconds: float
+    applied: dict[str, Any] | None
+    pose_before: dict[str, Any] | None
+    pose_after: dict[str, Any] | None
+    stopped: bool
+    moved: bool | None
+    goal_reached: bool
+    frame_sha256: str | None = None
+    frame_url: str | None = None
+
+    @classmethod
+    def of(cls, step: Step) -> StepOut:
+        out = cls.model_validate(step)
+        if step.frame is not None:
+            out.frame_sha256 = step.frame.sha256
+            out.frame_url = f"/api/episodes/{step.episode_id}/steps/{step.index}/frame"
+        return out
+
+
+class StepDetail(StepOut):
+    raw_reply: list[Any]
+    model_calls: list[ModelCallOut]
+
+    @classmethod
+    def of_full(cls, step: Step) -> StepDetail:
+        base = StepOut.of(step).model_dump()
+        return cls(
+            **base,
+            raw_reply=list(step.raw_reply or []),
+            model_calls=[ModelCallOut.model_validate(c) for c in step.model_calls],
+        )
+
+
+class EpisodeOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: str
+    state: str
+    end_reason: str | None
+    success: bool
+    created_at: datetime
+    started_at: datetime | None
+    ended_at: datetime | None
+    backend: str
+    course: str | None
+    location: str | None
+    method: str
+    model: str | None
+    history: str | None
+    skill_table: str
+    task: str
+    budget_s: float
+    seed: int | None
+    realtime: bool
+    override: bool
+    skill_seconds: float
+    wall_seconds: float
+    model_seconds: float
+    step_count: int
+    prompt_tokens: int
+    completion_tokens: int
+    live: bool = Field(default=False, description="A runner in this process drives it now.")
+    pause_requested: bool = False
+    pending: Proposal | None = Field(
+        default=None, description="Override mode: awaiting the operator."
+    )
+
+
+class EpisodeDetail(EpisodeOut):
+    steps: list[StepOut]
+
+    @classmethod
+    def of(cls, episode: Episode, steps: list[Step]) -> EpisodeDetail:
+        base = EpisodeOut.model_validate(episode).model_dump()
+        return cls(**base, steps=[StepOut.of(s) for s in steps])
+
+
+class EpisodeList(BaseModel):
+    episodes: list[EpisodeOut]
+    limit: int
+    offset: int
+
+
+class MethodInfo(BaseModel):
+    name: str
+    uses_model: bool
+    description: str
+    default: bool = False
+
+
+class BackendInfo(BaseModel):
+    name: str
+    physical: bool
+    description: str
+    available: bool
+    courses: list[str]
+
+
+class CourseInfo(BaseModel):
+    name: str
+    backend: str
+    description: str = ""
+
+
+class CourseMap(BaseModel):
+    """What the dashboard draws: obstacle footprints, start, goal (world frame, metres)."""
+
+    name: str
+    data: dict[str, Any]
+
+
+class ModelInfo(BaseModel):
+    spec: str
+    default: bool = False
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+    version: str
+    database: str
+    revision: str | None
+    active_episodes: int

@@ -1,0 +1,181 @@
+"""Service settings: `VLMPC_…` environment variables (nested with `__`) and an optional TOML file.
+
+Sources, strongest first: keyword arguments, environment (`VLMPC_SERVER__PORT=9000`,
+`VLMPC_RUNNER__BUDGET_S=60`, `VLMPC_TOKEN=…`), a `.env` file is not read, then the TOML file
+named by `VLMPC_CONFIG` (default `./vlmpc.toml`, skipped when absent), then the defaults below.
+
+Secrets (the API token, model API keys) are `SecretStr`: their repr is masked, so a settings
+object can be logged. Reading settings opens nothing; `get_settings()` caches one instance.
+"""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, SecretStr
+from pydantic_settings import (
+    BaseSettings,
+    PydanticBaseSettingsSource,
+    SettingsConfigDict,
+    TomlConfigSettingsSource,
+)
+
+CONFIG_ENV = "VLMPC_CONFIG"
+DEFAULT_CONFIG_FILE = "vlmpc.toml"
+
+
+class ServerSettings(BaseModel):
+    """Where the HTTP server listens and who may call it from a browser."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    host: str = Field(default="127.0.0.1", description="Bind address; loopback unless you mean it.")
+    port: int = Field(default=8000, ge=0, le=65535)
+    cors_origins: list[str] = Field(
+        default_factory=list, description="Origins allowed by CORS; empty means CORS is off."
+    )
+    web_dir: Path | None = Field(
+        default=None,
+        description="Folder of the dashboard's static files (default: the repo's web/).",
+    )
+    inject_token_for_loopback: bool = Field(
+        default=True,
+        description="Put the API token into index.html served to loopback clients only.",
+    )
+
+
+class RunnerSettings(BaseModel):
+    """How episodes run."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    budget_s: float = Field(
+        default=100.0, gt=0, le=3600, description="Executed skill seconds (paper)."
+    )
+    max_sim_episodes: int = Field(
+        default=4, ge=1, description="Simulated episodes at the same time."
+    )
+    live_fps: float = Field(
+        default=5.0,
+        ge=0,
+        le=30,
+        description="Live camera frames per second while a skill runs (0: off).",
+    )
+    max_consecutive_failures: int = Field(
+        default=3,
+        ge=1,
+        description="Failed decisions in a row (model or parse) that end an episode.",
+    )
+    max_steps: int = Field(
+        default=500, ge=1, description="Hard cap on steps (no-motion steps included)."
+    )
+    stop_timeout_s: float = Field(
+        default=0.1, gt=0, description="How long stop() waits for the running step to unwind."
+    )
+    min_query_interval_s: float = Field(
+        default=0.0,
+        ge=0,
+        description="Pause after each skill on a physical robot before the next query.",
+    )
+    subscriber_queue: int = Field(
+        default=64,
+        ge=4,
+        description="Events buffered per watcher; a slow one loses frames beyond it.",
+    )
+
+
+class DefaultSettings(BaseModel):
+    """What an episode uses when the request leaves a field out."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    backend: str = "sim"
+    course: str = "indoor-1"
+    method: str | None = Field(
+        default=None, description="Default method; None picks the offline planner if installed."
+    )
+    model: str | None = Field(default=None, description="Model spec, e.g. 'openai:gpt-4o'.")
+    history: str = "full"
+    skill_table: str = "paper"
+    task: str = Field(default="the red chew toy", description="The goal object to reach.")
+
+
+class ModelSettings(BaseModel):
+    """Models offered in lists and the keys to reach them (never echoed anywhere)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    specs: list[str] = Field(
+        default_factory=list, description="Model specs listed by GET /api/models."
+    )
+    openai_api_key: SecretStr | None = None
+    anthropic_api_key: SecretStr | None = None
+    openai_compat_api_key: SecretStr | None = None
+    timeout_s: float = Field(default=60.0, gt=0, le=600, description="Per model call.")
+    max_retries: int = Field(default=2, ge=0, le=10)
+    examples_dir: Path | None = Field(
+        default=None, description="Labelled in-context images for vlm-pc+ic."
+    )
+    random_magnitude: str = Field(
+        default="uniform", description="random planner: uniform or a fixed magnitude."
+    )
+
+
+class Settings(BaseSettings):
+    """All settings of the service."""
+
+    model_config = SettingsConfigDict(
+        env_prefix="VLMPC_",
+        env_nested_delimiter="__",
+        extra="ignore",
+        case_sensitive=False,
+    )
+
+    data_dir: Path = Field(
+        default=Path("data"), description="Database, frames and token live here."
+    )
+    database_url: str | None = Field(
+        default=None, description="SQLAlchemy async URL; default SQLite at DATA_DIR/vlmpc.db."
+    )
+    token: SecretStr | None = Field(
+        default=None,
+        description="API token; default: generated on first start into DATA_DIR/token.",
+    )
+    log_level: str = "info"
+    server: ServerSettings = ServerSettings()
+    runner: RunnerSettings = RunnerSettings()
+    defaults: DefaultSettings = DefaultSettings()
+    models: ModelSettings = ModelSettings()
+
+    @classmethod
+    def settings_customise_sources(
+        cls,
+        settings_cls: type[BaseSettings],
+        init_settings: PydanticBaseSettingsSource,
+        env_settings: PydanticBaseSettingsSource,
+        dotenv_settings: PydanticBaseSettingsSource,
+        file_secret_settings: PydanticBaseSettingsSource,
+    ) -> tuple[PydanticBaseSettingsSource, ...]:
+        toml_file = Path(os.environ.get(CONFIG_ENV, DEFAULT_CONFIG_FILE))
+        sources: list[PydanticBaseSettingsSource] = [init_settings, env_settings]
+        if toml_file.is_file():
+            sources.append(TomlConfigSettingsSource(settings_cls, toml_file=toml_file))
+        return tuple(sources)
+
+    @property
+    def resolved_database_url(self) -> str:
+        if self.database_url:
+            return self.database_url
+        return f"sqlite+aiosqlite:///{(self.data_dir / 'vlmpc.db').resolve()}"
+
+    @property
+    def uses_default_database(self) -> bool:
+        return not self.database_url
+
+
+@lru_cache(maxsize=1)
+def get_settings() -> Settings:
+    """The process-wide settings, read once."""
+    return Settings()
