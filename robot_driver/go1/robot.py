@@ -1,0 +1,98 @@
+"""`Go1Robot`: the `Robot` seam over the Go1 driver and a camera (RealSense on the real robot).
+
+The runner uses it exactly as it uses the sim: execute a skill, observe, stop. With the
+emulator's address and an OpenCV camera on the emulator's MJPEG stream it is the `emulator`
+backend: the same driver code path, with no hardware.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+from robot_driver.cameras.base import DEFAULT_MAX_AGE, Camera
+from robot_driver.errors import CameraError, NotConnectedError
+from robot_driver.go1.driver import Go1Driver
+from robot_driver.go1.settings import Go1Settings
+from robot_driver.robot import Robot, RobotState
+from vlmpc_types import ExecutionResult, Observation, SkillCommand
+
+log = logging.getLogger(__name__)
+
+
+class Go1Robot(Robot):
+    """A Go1 over high-level UDP with a head camera."""
+
+    name = "go1"
+    physical = True
+
+    def __init__(
+        self,
+        settings: Go1Settings | None = None,
+        camera: Camera | None = None,
+        *,
+        frame_max_age: float = DEFAULT_MAX_AGE,
+        name: str = "go1",
+        physical: bool = True,
+    ) -> None:
+        self.driver = Go1Driver(settings)
+        self.camera = camera
+        self.frame_max_age = frame_max_age
+        self.name = name
+        self.physical = physical
+        self._step = 0
+
+    async def connect(self) -> None:
+        await self.driver.connect()
+        if self.camera is not None:
+            try:
+                await self.camera.start()
+            except BaseException:
+                await self.driver.close()
+                raise
+
+    async def close(self) -> None:
+        try:
+            await self.driver.close()
+        finally:
+            if self.camera is not None:
+                await self.camera.close()
+
+    async def execute(self, command: SkillCommand) -> ExecutionResult:
+        result = await self.driver.execute(command)
+        self._step += 1
+        return result
+
+    async def stop(self) -> None:
+        await self.driver.stop()
+
+    async def estop(self) -> None:
+        await self.driver.estop()
+
+    async def observe(self) -> Observation:
+        """The newest camera frame (never older than `frame_max_age`) with the odometry pose."""
+        if not self.driver.connected:
+            raise NotConnectedError(f"{self.name} is not connected")
+        if self.camera is None:
+            raise CameraError(f"{self.name}: no camera configured")
+        frame = await self.camera.latest(self.frame_max_age)
+        return Observation(
+            rgb=frame.rgb,
+            depth=frame.depth,
+            timestamp=frame.wall_time,
+            step=self._step,
+            pose=self.driver.pose(),
+            intrinsics=frame.intrinsics,
+            extras={"frame_age": time.monotonic() - frame.captured_at, "camera": self.camera.name},
+        )
+
+    def state(self) -> RobotState:
+        health = self.driver.health()
+        detail = health.as_dict()
+        detail["estopped"] = self.driver.estopped
+        pose = self.driver.pose()
+        if pose is not None:
+            detail["pose"] = {"x": pose.x, "y": pose.y, "yaw": pose.yaw, "z": pose.z}
+        if self.camera is not None and self.camera.error is not None:
+            detail["camera_error"] = str(self.camera.error)
+        return RobotState(connected=self.driver.connected, moving=self.driver.moving, detail=detail)
