@@ -1,0 +1,323 @@
+"""Courses as data: a TOML file -> a validated spec -> a placed course for one seed.
+
+A course file names a start pose, the goal (the red chew toy), obstacles (kind, pose, size,
+colour, kind-specific fields) and randomisation ranges (± jitter of x, y, yaw and colour).
+Obstacles sharing a `group` move together, so a gap between stools keeps its width. Key
+viewpoints (`[[examples]]`) carry the best command there, for VLM-PC+IC's labelled images.
+Loading names the offending field on error (`CourseError`). Shipped courses live in
+`robot_driver/sim/courses/`; `load_course` takes such a name or a path.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from robot_driver.sim.obstacles import DEFAULT_COLOURS
+from vlmpc_types import Pose, Skill
+
+Kind = Literal[
+    "couch", "cushion", "stool", "bush", "log", "bamboo", "bench", "curb", "plank", "wall", "hill"
+]
+KINDS: tuple[str, ...] = Kind.__args__  # type: ignore[attr-defined]
+Positive = Annotated[float, Field(gt=0)]
+Unit = Annotated[float, Field(ge=0, le=1)]
+
+
+EXTRA_FIELDS = ("gap", "seat_height", "closed_back", "spacing", "blobs", "top_length")
+_KIND_FIELDS: dict[str, tuple[str, ...]] = {
+    "couch": ("gap", "seat_height", "closed_back"),
+    "bench": ("gap",),
+    "bamboo": ("spacing",),
+    "bush": ("blobs",),
+    "hill": ("top_length",),
+}
+
+
+class CourseError(ValueError):
+    """A course that cannot be used; the message names the file and the field."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class Jitter(_Strict):
+    """± ranges drawn uniformly per trial (metres, degrees, colour channel)."""
+
+    x: Annotated[float, Field(ge=0)] = 0.0
+    y: Annotated[float, Field(ge=0)] = 0.0
+    yaw_deg: Annotated[float, Field(ge=0, le=180)] = 0.0
+    colour: Annotated[float, Field(ge=0, le=0.5)] = 0.0
+
+
+class StartSpec(_Strict):
+    x: float = 0.0
+    y: float = 0.0
+    yaw_deg: float = 0.0
+    random: Jitter = Jitter()
+
+
+class GoalSpec(_Strict):
+    x: float
+    y: float
+    yaw_deg: float = 0.0
+    random: Jitter = Jitter()
+
+
+class ObstacleSpec(_Strict):
+    """One obstacle; kind-specific fields are checked against the kind."""
+
+    kind: Kind
+    name: str = ""
+    x: float
+    y: float
+    z: float = 0.0
+    yaw_deg: float = 0.0
+    size: tuple[Positive, Positive, Positive]
+    colour: tuple[Unit, Unit, Unit] | None = None
+    group: str | None = None
+    random: Jitter | None = None
+    gap: Positive | None = None
+    seat_height: Positive | None = None
+    closed_back: bool | None = None
+    spacing: Positive | None = None
+    blobs: Annotated[int, Field(ge=1, le=60)] | None = None
+    top_length: Positive | None = None
+
+    @model_validator(mode="after")
+    def _fields_fit_kind(self) -> ObstacleSpec:
+        allowed = _KIND_FIELDS.get(self.kind, ())
+        for extra in EXTRA_FIELDS:
+            if getattr(self, extra) is not None and extra not in allowed:
+                raise ValueError(f"field {extra!r} does not apply to kind {self.kind!r}")
+        if self.gap is not None and self.gap >= self.size[2]:
+            raise ValueError(f"gap {self.gap} must be below the height {self.size[2]}")
+        return self
+
+
+class ExampleSpec(_Strict):
+    """A key viewpoint and the best command(s) there (one or two skills)."""
+
+    best: list[Skill] = Field(min_length=1, max_length=2)
+    x: float
+    y: float
+    yaw_deg: float = 0.0
+    posture: Literal["walk", "crawl", "climb"] = "walk"
+    note: str = ""
+
+    @field_validator("best", mode="before")
+    @classmethod
+    def _parse_skills(cls, value: Any) -> Any:
+        if isinstance(value, list):
+            return [Skill.parse(v) if isinstance(v, str) else v for v in value]
+        return value
+
+
+class CourseFile(_Strict):
+    name: str = Field(min_length=1, pattern=r"^[a-z0-9][a-z0-9-]*$")
+    title: str = ""
+    description: str = ""
+    setting: Literal["indoor", "outdoor"]
+    task: str = "reach the red chew toy"
+    success_radius: Positive = 0.4
+    budget_s: Positive = 100.0
+    bounds: tuple[float, float, float, float] = (-1.0, 6.0, -3.0, 3.0)
+    random: Jitter = Jitter()
+    start: StartSpec = StartSpec()
+    goal: GoalSpec
+    obstacles: list[ObstacleSpec] = Field(default_factory=list)
+    examples: list[ExampleSpec] = Field(default_factory=list)
+
+
+@dataclass(frozen=True, slots=True)
+class PlacedObstacle:
+    """An obstacle at its drawn pose for one trial (yaw in radians)."""
+
+    index: int
+    kind: str
+    name: str
+    x: float
+    y: float
+    z: float
+    yaw: float
+    size: tuple[float, float, float]
+    colour: tuple[float, float, float]
+    params: dict[str, Any] = field(default_factory=dict)
+
+    def param(self, name: str, default: Any) -> Any:
+        value = self.params.get(name)
+        return default if value is None else value
+
+    def footprint(self) -> list[tuple[float, float]]:
+        """The four corners of the obstacle's footprint in world x, y (for maps)."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        hx, hy = self.size[0] / 2, self.size[1] / 2
+        return [
+            (self.x + c * px - s * py, self.y + s * px + c * py)
+            for px, py in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))
+        ]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "name": self.name,
+            "x": self.x,
+            "y": self.y,
+            "yaw": self.yaw,
+            "size": list(self.size),
+            "height": self.z + self.size[2],
+            "colour": list(self.colour),
+            "footprint": [list(p) for p in self.footprint()],
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class Course:
+    """A course placed for one seed: what the world builder and the dashboard map use."""
+
+    name: str
+    title: str
+    description: str
+    setting: str
+    task: str
+    start: Pose
+    goal: Pose
+    success_radius: float
+    budget_s: float
+    bounds: tuple[float, float, float, float]
+    obstacles: tuple[PlacedObstacle, ...]
+    examples: tuple[ExampleSpec, ...]
+    seed: int | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able metadata for the dashboard's map."""
+        return {
+            "name": self.name,
+            "title": self.title,
+            "description": self.description,
+            "setting": self.setting,
+            "task": self.task,
+            "seed": self.seed,
+            "start": {"x": self.start.x, "y": self.start.y, "yaw": self.start.yaw},
+            "goal": {"x": self.goal.x, "y": self.goal.y, "radius": self.success_radius},
+            "budget_s": self.budget_s,
+            "bounds": list(self.bounds),
+            "obstacles": [o.to_dict() for o in self.obstacles],
+        }
+
+
+def _format_errors(exc: ValidationError, source: str) -> str:
+    problems = "; ".join(
+        f"{'.'.join(str(p) for p in err['loc']) or '<root>'}: {err['msg']}" for err in exc.errors()
+    )
+    return f"{source}: {problems}"
+
+
+def course_names() -> list[str]:
+    """Names of the shipped courses, sorted."""
+    folder = resources.files("robot_driver.sim") / "courses"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_course_file(name_or_path: str | Path) -> CourseFile:
+    """Read and validate a course by shipped name or file path; CourseError names the field."""
+    if isinstance(name_or_path, str) and name_or_path in course_names():
+        resource = resources.files("robot_driver.sim") / "courses" / f"{name_or_path}.toml"
+        text, source = resource.read_text(encoding="utf-8"), f"course {name_or_path!r}"
+    else:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise CourseError(
+                f"course {str(path)!r} is neither a shipped course {course_names()} nor a file"
+            )
+        text, source = path.read_text(encoding="utf-8"), str(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CourseError(f"{source}: not valid TOML: {exc}") from exc
+    try:
+        return CourseFile.model_validate(data)
+    except ValidationError as exc:
+        raise CourseError(_format_errors(exc, source)) from exc
+
+
+def _draw(rng: np.random.Generator | None, half_range: float) -> float:
+    return 0.0 if rng is None or half_range == 0 else float(rng.uniform(-half_range, half_range))
+
+
+def place(spec: CourseFile, rng: np.random.Generator | None, seed: int | None = None) -> Course:
+    """Draw one trial's layout; `rng=None` gives the nominal layout (no jitter)."""
+    s = spec.start
+    start = Pose(
+        s.x + _draw(rng, s.random.x),
+        s.y + _draw(rng, s.random.y),
+        math.radians(s.yaw_deg + _draw(rng, s.random.yaw_deg)),
+    )
+    g = spec.goal
+    goal = Pose(g.x + _draw(rng, g.random.x), g.y + _draw(rng, g.random.y), math.radians(g.yaw_deg))
+    offsets: dict[str, tuple[float, float, float]] = {}
+    placed = []
+    for i, ob in enumerate(spec.obstacles):
+        jitter = ob.random or spec.random
+        key = ob.group or f"#{i}"
+        if key not in offsets:
+            offsets[key] = (_draw(rng, jitter.x), _draw(rng, jitter.y), _draw(rng, jitter.yaw_deg))
+        dx, dy, dyaw = offsets[key]
+        base = ob.colour or DEFAULT_COLOURS[ob.kind]
+        colour = tuple(min(max(c + _draw(rng, jitter.colour), 0.0), 1.0) for c in base)
+        params = {k: getattr(ob, k) for k in EXTRA_FIELDS if getattr(ob, k) is not None}
+        placed.append(
+            PlacedObstacle(
+                index=i,
+                kind=ob.kind,
+                name=ob.name or ob.kind,
+                x=ob.x + dx,
+                y=ob.y + dy,
+                z=ob.z,
+                yaw=math.radians(ob.yaw_deg + dyaw),
+                size=ob.size,
+                colour=(colour[0], colour[1], colour[2]),
+                params=params,
+            )
+        )
+    return Course(
+        name=spec.name,
+        title=spec.title or spec.name,
+        description=spec.description,
+        setting=spec.setting,
+        task=spec.task,
+        start=start,
+        goal=goal,
+        success_radius=spec.success_radius,
+        budget_s=spec.budget_s,
+        bounds=spec.bounds,
+        obstacles=tuple(placed),
+        examples=tuple(spec.examples),
+        seed=seed,
+    )
+
+
+def load_course(
+    name_or_path: str | Path, seed: int | None = None, rng: np.random.Generator | None = None
+) -> Course:
+    """Load and place a course: jittered by `rng` (or a fresh one from `seed`), nominal if both
+    are None."""
+    spec = load_course_file(name_or_path)
+    if rng is None and seed is not None:
+        rng = np.random.default_rng(seed)
+    return place(spec, rng, seed)

@@ -1,0 +1,136 @@
+"""Assemble one trial's MuJoCo model from its parts: arena (floor, sky, light), course, robot.
+
+Everything goes through `mujoco.MjSpec` (no XML templates), in the spirit of dm_control's
+composer: the course data and the robot model are separate pieces composed here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from robot_driver.sim.course import Course
+from robot_driver.sim.obstacles import add_obstacle, toy
+from robot_driver.sim.robot_model import add_robot
+
+TIMESTEP = 0.005
+D435_HFOV_DEG, D435_VFOV_DEG = 69.4, 42.5  # RealSense D435 colour sensor field of view
+MAX_OFFSCREEN = (1280, 960)
+
+
+@dataclass(frozen=True, slots=True)
+class Theme:
+    """Floor and sky that read as indoor (wood floor, pale walls) or outdoor (grass, sky)."""
+
+    floor: tuple[tuple[float, float, float], tuple[float, float, float]]
+    floor_builtin: int
+    floor_repeat: float
+    sky: tuple[tuple[float, float, float], tuple[float, float, float]]
+
+
+THEMES = {
+    "indoor": Theme(
+        ((0.63, 0.53, 0.41), (0.58, 0.48, 0.37)),
+        mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        0.35,
+        ((0.86, 0.85, 0.82), (0.72, 0.71, 0.68)),
+    ),
+    "outdoor": Theme(
+        ((0.3, 0.44, 0.22), (0.24, 0.38, 0.18)),
+        mujoco.mjtBuiltin.mjBUILTIN_FLAT,
+        1.5,
+        ((0.55, 0.7, 0.9), (0.88, 0.92, 0.96)),
+    ),
+}
+
+
+def _arena(spec: mujoco.MjSpec, course: Course) -> None:
+    theme = THEMES[course.setting]
+    sky = spec.add_texture(
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        width=256,
+        height=256,
+    )
+    sky.rgb1, sky.rgb2 = list(theme.sky[0]), list(theme.sky[1])
+    floor_tex = spec.add_texture(
+        name="floor",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=theme.floor_builtin,
+        width=256,
+        height=256,
+    )
+    floor_tex.rgb1, floor_tex.rgb2 = list(theme.floor[0]), list(theme.floor[1])
+    if course.setting == "outdoor":
+        floor_tex.mark = mujoco.mjtMark.mjMARK_RANDOM
+        floor_tex.random = 0.25
+        floor_tex.markrgb = list(theme.floor[1])
+    material = spec.add_material(
+        name="floor", texuniform=True, texrepeat=[1 / theme.floor_repeat, 1 / theme.floor_repeat]
+    )
+    material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor"
+    xmin, xmax, ymin, ymax = course.bounds
+    floor = spec.worldbody.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        pos=[(xmin + xmax) / 2, (ymin + ymax) / 2, 0],
+        size=[(xmax - xmin) / 2 + 20, (ymax - ymin) / 2 + 20, 0.1],
+    )
+    floor.material = "floor"
+    floor.group = 0
+    sun = spec.worldbody.add_light(name="sun", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    sun.dir = list(np.array([0.4, 0.3, -1.0]) / np.linalg.norm([0.4, 0.3, -1.0]))
+    sun.pos = [0, 0, 6]
+    sun.diffuse = [0.75, 0.75, 0.72]
+    sun.specular = [0.1, 0.1, 0.1]
+    sun.castshadow = True
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.25, 0.25, 0.25]
+
+
+def _overhead_camera(spec: mujoco.MjSpec, course: Course) -> None:
+    """An orthographic map camera looking straight down: image right = +x, image up = +y."""
+    xmin, xmax, ymin, ymax = course.bounds
+    cam = spec.worldbody.add_camera(name="overhead", pos=[(xmin + xmax) / 2, (ymin + ymax) / 2, 12])
+    cam.proj = mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC
+    cam.fovy = ymax - ymin
+
+
+def _head_intrinsics(spec: mujoco.MjSpec) -> None:
+    """Give the head camera the D435 colour field of view (69.4° x 42.5°, non-square pixels at
+    4:3 image sizes) through MuJoCo's sensor-size intrinsics."""
+    cam = spec.camera("head")
+    cam.resolution = [320, 240]
+    cam.focal_length = [1.0, 1.0]
+    cam.sensor_size = [
+        2 * math.tan(math.radians(D435_HFOV_DEG) / 2),
+        2 * math.tan(math.radians(D435_VFOV_DEG) / 2),
+    ]
+
+
+def build_spec(course: Course, rng: np.random.Generator) -> mujoco.MjSpec:
+    """The full model spec for one placed course; `rng` draws decoration (leaf blobs, stems)."""
+    spec = mujoco.MjSpec()
+    spec.modelname = f"vlmpc-{course.name}"
+    spec.option.timestep = TIMESTEP
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = MAX_OFFSCREEN
+    spec.visual.quality.shadowsize = 1024
+    spec.visual.quality.numslices, spec.visual.quality.numstacks = 14, 8  # CPU rendering
+    spec.visual.map.zfar = 30.0
+    spec.stat.extent = 10.0
+    spec.visual.map.znear = 0.0005  # 5 mm: the head camera sits 2 cm inside the collision hull
+    _arena(spec, course)
+    for obstacle in course.obstacles:
+        add_obstacle(spec, obstacle, rng)
+    goal = spec.worldbody.add_body(name="goal", pos=[course.goal.x, course.goal.y, 0])
+    goal.quat = [math.cos(course.goal.yaw / 2), 0, 0, math.sin(course.goal.yaw / 2)]
+    toy(goal)
+    add_robot(spec)
+    _head_intrinsics(spec)
+    _overhead_camera(spec, course)
+    return spec
