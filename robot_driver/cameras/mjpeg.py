@@ -45,6 +45,7 @@ class MjpegServer:
         self._server: asyncio.Server | None = None
         self._cache: tuple[int, bytes] | None = None
         self._clients: set[asyncio.Task[None]] = set()
+        self._closing = False
 
     @property
     def port(self) -> int:
@@ -62,6 +63,7 @@ class MjpegServer:
 
     async def close(self) -> None:
         if self._server is not None:
+            self._closing = True
             self._server.close()
             for task in list(self._clients):
                 task.cancel()
@@ -70,6 +72,7 @@ class MjpegServer:
                     await task
             await self._server.wait_closed()
             self._server = None
+            self._closing = False
 
     async def _jpeg(self, seq: int, rgb: npt.NDArray[np.uint8]) -> bytes:
         if self._cache is not None and self._cache[0] == seq:
@@ -121,6 +124,10 @@ class MjpegServer:
             log.info("MJPEG client too slow; dropped")
         except CameraError as exc:
             log.warning("MJPEG stream ended: %s", exc)
+        except asyncio.CancelledError:
+            # close() cancels the clients; asyncio's server logs a cancelled handler as an error.
+            if not self._closing:
+                raise
         finally:
             self._clients.discard(task)
             writer.close()
