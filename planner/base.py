@@ -38,6 +38,20 @@ class Usage:
 
 
 @dataclass(slots=True)
+class CallRecord:
+    """One model call behind a decision: the first query or the corrective re-ask.
+
+    `usage` holds what the provider reported plus the images the request carried and their
+    estimated tokens; `dropped_images` is how many the history policy left out.
+    """
+
+    kind: str
+    usage: Usage
+    latency_s: float
+    dropped_images: int = 0
+
+
+@dataclass(slots=True)
 class Decision:
     """What a planner decided at one step, with everything needed to audit it later."""
 
@@ -50,6 +64,7 @@ class Decision:
     usage: Usage = field(default_factory=Usage)
     latency_s: float = 0.0
     error: str | None = None
+    calls: list[CallRecord] = field(default_factory=list)
 
     @property
     def is_motion(self) -> bool:
@@ -67,6 +82,7 @@ class Decision:
             "usage": asdict(self.usage),
             "latency_s": self.latency_s,
             "error": self.error,
+            "calls": [asdict(call) for call in self.calls],
         }
 
 
