@@ -1,0 +1,125 @@
+"""Replay, the start form's errors, the episodes list, results: each page against the real API."""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from typing import Any
+
+import httpx
+import pytest
+from playwright.sync_api import Page, expect
+
+from tests.web.conftest import LiveService, screenshot
+
+TERMINAL = {"succeeded", "timed_out", "stopped", "failed", "interrupted"}
+
+
+@pytest.fixture(scope="module")
+def finished(service: LiveService) -> dict[str, Any]:
+    """A finished sim episode of several steps, run as fast as the sim goes."""
+    started = service.start_episode(course="indoor-1", budget_s=25, seed=1, realtime=False)
+    episode = service.wait_for(started["id"], lambda e: e["state"] in TERMINAL, within=120)
+    assert len(episode["steps"]) >= 4, episode["state"]
+    return episode
+
+
+def test_replay_slider_shows_the_steps_frame_and_reply(
+    page: Page, service: LiveService, finished: dict[str, Any]
+) -> None:
+    episode_id = finished["id"]
+    n = 3
+    page.goto(f"/#/episodes/{episode_id}/replay")
+    slider = page.locator("#replay-slider")
+    expect(slider).to_have_attribute("max", str(len(finished["steps"]) - 1))
+    slider.fill(str(n))
+
+    step = httpx.get(f"{service.url}/api/episodes/{episode_id}/steps/{n}").json()
+    frame = page.locator("#replay-frame")
+    expect(frame).to_have_attribute("src", f"/api/episodes/{episode_id}/steps/{n}/frame")
+    expect(page.locator("#replay-reply")).to_have_attribute("data-step", str(n))
+    assert page.locator("#replay-reply").inner_text().startswith(step["raw_reply"][0].strip()[:60])
+    page.wait_for_function("() => document.querySelector('#replay-frame').complete")
+    size = frame.evaluate("img => [img.naturalWidth, img.naturalHeight]")
+    assert size[0] > 0 and size[1] > 0
+    shown = httpx.get(f"{service.url}{frame.get_attribute('src')}").content
+    assert hashlib.sha256(shown).hexdigest() == step["frame_sha256"]
+    executed = f"{step['skill']} {step['magnitude']}" if step["skill"] else "no motion"
+    expect(page.locator("#replay-decision")).to_contain_text(executed)
+    expect(page.locator("#replay-counter")).to_have_text(f"{n} / {len(finished['steps']) - 1}")
+    screenshot(page, "replay")
+
+    page.keyboard.press("ArrowLeft")
+    expect(frame).to_have_attribute("src", f"/api/episodes/{episode_id}/steps/{n - 1}/frame")
+    page.keyboard.press("End")
+    last = len(finished["steps"]) - 1
+    expect(page.locator("#replay-reply")).to_have_attribute("data-step", str(last))
+    assert re.search(rf"step={last}$", page.url)
+
+
+def test_replay_plays_to_the_end(page: Page, finished: dict[str, Any]) -> None:
+    page.goto(f"/#/episodes/{finished['id']}/replay?step=0")
+    expect(page.locator("#replay-reply")).to_have_attribute("data-step", "0")
+    page.select_option("#replay-speed", "8")
+    page.keyboard.press("p")
+    last = str(len(finished["steps"]) - 1)
+    expect(page.locator("#replay-frame")).to_have_attribute("data-step", last, timeout=30_000)
+    expect(page.locator("#replay-play")).to_have_text("▶ Play")
+
+
+def test_form_errors_are_shown_next_to_their_field(page: Page, service: LiveService) -> None:
+    with service.client() as client:
+        before = len(client.get("/api/episodes?limit=500").json()["episodes"])
+    page.goto("/#/start")
+    expect(page.locator("#in-course option")).not_to_have_count(0)
+    page.fill("#in-budget_s", "0")
+    page.click("#start-submit")
+    error = page.locator("#err-budget_s")
+    expect(error).to_contain_text("greater than 0")
+    expect(page.locator('[data-field="budget_s"]')).to_have_class(re.compile("invalid"))
+    expect(page.locator("#err-seed")).to_have_text("")
+    screenshot(page, "start-error")
+
+    page.fill("#in-budget_s", "30")
+    page.select_option("#in-method", "vlm-pc")
+    page.fill("#in-model", "")
+    page.click("#start-submit")
+    expect(page.locator("#err-model")).to_contain_text("asks a model")
+    expect(error).to_have_text("")
+    expect(page).to_have_url(re.compile(r"#/start$"))
+    with service.client() as client:
+        assert len(client.get("/api/episodes?limit=500").json()["episodes"]) == before
+
+
+def test_episodes_list_filters_by_state(
+    page: Page, service: LiveService, finished: dict[str, Any]
+) -> None:
+    page.goto("/#/episodes")
+    row = page.locator(f'#episodes-table tr[data-id="{finished["id"]}"]')
+    expect(row).to_be_visible()
+    expect(row).to_contain_text("indoor-1")
+    screenshot(page, "episodes")
+    other = "stopped" if finished["state"] != "stopped" else "succeeded"
+    page.select_option("#f-state", other)
+    expect(row).to_have_count(0)
+    assert f"state={other}" in page.url
+    page.select_option("#f-state", finished["state"])
+    expect(row).to_be_visible()
+    for state in page.locator("#episodes-table tbody tr").evaluate_all(
+        "rows => rows.map(r => r.dataset.state)"
+    ):
+        assert state == finished["state"]
+    row.click()
+    expect(page).to_have_url(re.compile(rf"#/episodes/{finished['id']}/replay"))
+
+
+def test_results_table_from_finished_episodes(page: Page, finished: dict[str, Any]) -> None:
+    page.goto("/#/results")
+    expect(page.locator("#results-source")).to_contain_text("no evaluation-results API")
+    table = page.locator("#results-table")
+    expect(table).to_contain_text("indoor-1")
+    row = table.locator('tr[data-method="offline"]')
+    expect(row).to_be_visible()
+    success = "100" if finished["success"] else "0"
+    assert success in row.inner_text().split()
+    screenshot(page, "results")
