@@ -21,9 +21,9 @@ from robot_driver.sim.world import build_spec
 from vlmpc_types import Pose
 
 CONTROL_DT = 0.01
-RAY_XS = (-0.22, -0.15, -0.075, 0.0, 0.075, 0.15, 0.22)
+RAY_XS = (-0.22, -0.11, 0.0, 0.11, 0.22)
 RAY_YS = (-0.12, 0.0, 0.12)
-UP_XS, UP_YS = (-0.19, 0.0, 0.19, 0.28), (-0.09, 0.0, 0.09)  # over the trunk and head
+UP_XS, UP_YS = (-0.19, 0.0, 0.19, 0.28), (-0.08, 0.08)  # over the trunk and head
 UP_REACH = 0.4  # m: a ceiling farther above the trunk than this never limits standing up
 GAIT_PERIOD = 0.36  # s, a Go1 trot cycle
 STEP_MARGIN = 0.01  # a surface this much above the step height is an obstacle, not support
@@ -75,7 +75,8 @@ class SimWorld:
         self._ray_group = np.array([1, 0, 1, 0, 0, 1], dtype=np.uint8)
         grid = [(x, y) for x in RAY_XS for y in RAY_YS]
         self._ray_grid = np.array(grid, dtype=np.float64)
-        self._ray_vec = np.zeros(3 * len(grid))
+        self._ray_vec = np.zeros((len(grid), 3))
+        self._ray_origin = np.zeros(3)
         self._ray_dist = np.zeros(len(grid))
         self._ray_geom = np.zeros(len(grid), dtype=np.int32)
         self._up_grid = [(x, y) for x in UP_XS for y in UP_YS]
@@ -140,6 +141,9 @@ class SimWorld:
         """
         d = self.data
         x, y, z = d.xpos[self._trunk]
+        desired = self.support + self.posture.height
+        if desired <= z + 0.002:  # lowering or holding: nothing overhead can matter
+            return desired
         yaw = d.qpos[self._qpos["yaw"]]
         c, s = math.cos(yaw), math.sin(yaw)
         top = z + rm.TRUNK_HALF[2] + 0.002  # inside the head, never above it
@@ -150,7 +154,6 @@ class SimWorld:
             dist = mujoco.mj_ray(self.model, d, point, up, self._ray_group, 1, self._trunk, geom)
             if 0 <= dist < lowest:
                 lowest = dist
-        desired = self.support + self.posture.height
         if lowest > UP_REACH:
             return desired
         ceiling = top + lowest - 0.005
@@ -162,26 +165,25 @@ class SimWorld:
         x, y, z = d.xpos[self._trunk]
         yaw = d.qpos[self._qpos["yaw"]]
         c, s = math.cos(yaw), math.sin(yaw)
-        origin = np.array([x, y, z - rm.TRUNK_HALF[2] - 0.002])
-        gx = x + c * self._ray_grid[:, 0] - s * self._ray_grid[:, 1]
-        gy = y + s * self._ray_grid[:, 0] + c * self._ray_grid[:, 1]
-        vec = np.stack(
-            [gx - origin[0], gy - origin[1], np.full_like(gx, self.support - origin[2])], axis=1
-        )
-        vec /= np.linalg.norm(vec, axis=1, keepdims=True)
-        self._ray_vec[:] = vec.ravel()
+        origin = self._ray_origin
+        origin[0], origin[1], origin[2] = x, y, z - rm.TRUNK_HALF[2] - 0.002
+        vec, grid = self._ray_vec, self._ray_grid
+        vec[:, 0] = c * grid[:, 0] - s * grid[:, 1]
+        vec[:, 1] = s * grid[:, 0] + c * grid[:, 1]
+        vec[:, 2] = min(self.support - origin[2], -0.05)
+        vec /= np.sqrt((vec * vec).sum(axis=1))[:, None]
         mujoco.mj_multiRay(
             self.model,
             d,
             origin,
-            self._ray_vec,
+            vec.reshape(-1),
             self._ray_group,
             1,
             self._trunk,
             self._ray_geom,
             self._ray_dist,
             None,
-            len(self._ray_dist),
+            len(grid),
             5.0,
         )
         hit = self._ray_dist >= 0
