@@ -56,6 +56,7 @@ class Memory:
     banned: Skill | None = None
     turn_side: int = 0
     crawled: float = 0.0
+    crawl_needed: float = 0.0
     advanced_since_turn: float = 0.0
     start_x: float = 0.0
     start_y: float = 0.0

@@ -36,6 +36,8 @@ _OBSCURED_SHARE = 0.6
 _RAMP_SPREAD = 0.03
 #: a surface within this of the ground level before it continues that ground (a ramp)
 _RAMP_STEP = 0.04
+#: steepest ground followed across bins with no depth samples between them (~24 degrees)
+_MAX_SLOPE = 0.45
 
 
 class ObstacleKind(enum.StrEnum):
@@ -234,16 +236,18 @@ class Perception:
         has_ground = np.logical_or.reduceat(grid.ground[cells], starts)
         seen_bins = np.flatnonzero(np.logical_or.reduceat(grid.seen[cells], starts))
         seen_far = float(corridor.distance[seen_bins[-1]] + s.cell_size) if seen_bins.size else 0.0
-        level = 0.0
+        level, level_at = 0.0, 0.0
         first = -1
         for i in np.flatnonzero(has_obstacle | has_ground):
+            here = float(corridor.distance[i])
             if not has_obstacle[i]:
-                level = 0.0
+                level, level_at = 0.0, here
                 continue
             flat_bin = top[i] - bottom[i] <= _RAMP_SPREAD
             rise = bottom[i] - level
-            if flat_bin and -_RAMP_STEP <= rise <= s.ground_tolerance + _RAMP_STEP:
-                level = float(top[i])
+            allowed = s.ground_tolerance + max(_RAMP_STEP, _MAX_SLOPE * (here - level_at))
+            if flat_bin and -allowed <= rise <= allowed:
+                level, level_at = float(top[i]), here
                 continue
             if top[i] - level <= s.ground_tolerance and bottom[i] >= level - _RAMP_STEP:
                 continue

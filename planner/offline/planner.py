@@ -85,6 +85,8 @@ class OfflinePlanner(Planner):
             memory.saw_goal(scene.goal.bearing, scene.goal.distance)
         choice = self._strategy.choose(scene, memory)
         text = compose(choice, outcome, scene, memory)
+        if choice.crawl_needed is not None and memory.crawled < 0.05:
+            memory.crawl_needed = choice.crawl_needed
         if choice.turn_side is not None:
             memory.turn_side = choice.turn_side
         elif choice.skill is Skill.WALK and abs(memory.heading) < self.settings.heading_tolerance:

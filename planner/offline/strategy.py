@@ -35,7 +35,13 @@ WALL_MARGIN = 0.35
 #: a climbable obstacle nearer than this is climbed now (Climb carries the robot 3.6 m)
 CLIMB_DISTANCE = 2.0
 #: assumed depth of an overhang whose far end the camera cannot see
-OVERHANG_DEPTH = 0.6
+OVERHANG_DEPTH = 0.9
+#: a heading free this far counts as a way around (a Small walk gets most of the way)
+PASSABLE_DISTANCE = 1.0
+#: on a detour, walk toward a wall this far away to move sideways past the obstacle
+SIDESTEP_DISTANCE = 0.8
+#: a wall this close while still under an overhang makes it a dead end
+DEAD_END_DISTANCE = 0.45
 #: forward distance to cover after turning away before turning back to look
 LOOK_BACK_AFTER = 0.8
 #: rejoin the start line this far ahead (pure pursuit), cutting back at most MAX_CUT_BACK
@@ -55,6 +61,7 @@ class Choice:
     plan: list[PlanStep] = field(default_factory=list)
     risks: list[str] = field(default_factory=list)
     turn_side: int | None = None
+    crawl_needed: float | None = None
 
     def __post_init__(self) -> None:
         if not self.plan or (self.plan[0].skill, self.plan[0].magnitude) != (
@@ -118,6 +125,15 @@ class Strategy:
             if ahead.skill not in TURN_SKILLS:
                 ahead.reason = f"turning back and forth does not help; {ahead.reason}"
                 choice = ahead
+            else:
+                keep = memory.history[-1][0]
+                choice = Choice(
+                    keep,
+                    S,
+                    f"{choice.reason}; but turning back and forth does not help, so keep turning "
+                    f"{keep.value.lower()} to look further that way",
+                    turn_side=1 if keep is Skill.LEFT else -1,
+                )
         if memory.banned is not None and choice.skill is memory.banned:
             choice = self.go_around(
                 scene,
@@ -234,13 +250,12 @@ class Strategy:
     def under_overhang(self, scene: Scene, memory: Memory) -> Choice | None:
         """Just crawled: keep going until the whole body is through, or back out of a dead end."""
         ahead = scene.ahead
-        blocked = (
-            ahead.kind in (ObstacleKind.BLOCKED, ObstacleKind.LOW_OVERHANG) and ahead.distance < 0.8
-        )
-        needed = OVERHANG_DEPTH + self.s.robot_length
-        if blocked and memory.crawled < needed:
+        blocked = ahead.kind in (ObstacleKind.BLOCKED, ObstacleKind.LOW_OVERHANG)
+        needed = memory.crawl_needed or OVERHANG_DEPTH + self.s.robot_length
+        if blocked and ahead.distance < DEAD_END_DISTANCE and memory.crawled < needed:
             return self.back_off(memory, f"dead end under the overhang: {describe_path(ahead)}")
-        if not blocked and (memory.crawled < needed or ahead.kind is ObstacleKind.OVERHANG):
+        still_under = ahead.kind is ObstacleKind.OVERHANG and ahead.distance < 1.0
+        if memory.crawled < needed or still_under:
             remaining = max(needed - memory.crawled, 0.3)
             return Choice(
                 Skill.CRAWL,
@@ -252,6 +267,11 @@ class Strategy:
             )
         return None
 
+    def turn_magnitude(self, angle: float) -> Magnitude:
+        """The turn size that leaves the heading nearest `angle` (turns come in fixed sizes)."""
+        skill = Skill.LEFT if angle > 0 else Skill.RIGHT
+        return min((S, M, L), key=lambda m: abs(angle - self.turn_angle(skill, m)))
+
     def crawl_magnitude(self, distance: float) -> Magnitude:
         for magnitude in (S, M):
             if self.distance(Skill.CRAWL, magnitude) >= distance:
@@ -259,7 +279,8 @@ class Strategy:
         return L
 
     def crawl(self, path: PathReport, why: str) -> Choice:
-        magnitude = self.crawl_magnitude(path.distance + 0.6)
+        needed = path.distance + OVERHANG_DEPTH + self.s.robot_length
+        magnitude = self.crawl_magnitude(needed)
         return Choice(
             Skill.CRAWL,
             magnitude,
@@ -269,6 +290,7 @@ class Strategy:
                 PlanStep(Skill.WALK, M, "walk on toward the toy"),
             ],
             ["the space under it may be a dead end", "the body may not fit"],
+            crawl_needed=needed,
         )
 
     def walk_magnitude(self, free: float) -> Magnitude:
@@ -280,10 +302,18 @@ class Strategy:
         where = f"{deg(goal.bearing)} deg"
         far = f", about {goal.distance:.1f} m away" if goal.distance is not None else ""
         seen = f"the red toy is in view at {where}{far}"
+        toward = scene.toward(goal.bearing)
+        in_scan = abs(goal.bearing) <= self.s.scan_half_angle + 0.1
+        reach_goal = goal.distance is not None and toward.distance >= goal.distance - 0.3
+        if (
+            abs(goal.bearing) > self.s.goal_bearing_tolerance
+            and in_scan
+            and not (reach_goal or self.passable(toward, memory))
+        ):
+            return self.forward(scene, memory, scene.ahead, prefix=f"{seen} behind an obstacle; ")
         if abs(goal.bearing) > self.s.goal_bearing_tolerance:
             side = 1 if goal.bearing > 0 else -1
-            turn = abs(self.turn_angle(side_skill(side), S))
-            magnitude = M if abs(goal.bearing) > turn * 1.2 else S
+            magnitude = self.turn_magnitude(goal.bearing)
             return Choice(
                 side_skill(side),
                 magnitude,
@@ -326,7 +356,7 @@ class Strategy:
             ):
                 return None
             seen = "that direction is out of view"
-        magnitude = M if abs(target) > abs(self.turn_angle(Skill.LEFT, S)) * 1.25 else S
+        magnitude = self.turn_magnitude(target)
         return Choice(
             side_skill(side),
             magnitude,
@@ -344,7 +374,7 @@ class Strategy:
             return not memory.failed_here(Skill.CLIMB, self.s.place_radius)
         if path.kind is ObstacleKind.OVERHANG and path.closed is None:
             return not memory.failed_here(Skill.CRAWL, self.s.place_radius)
-        return path.distance >= self.distance(Skill.WALK, S) + WALL_MARGIN + 0.3
+        return path.distance >= PASSABLE_DISTANCE
 
     def forward(self, scene: Scene, memory: Memory, path: PathReport, prefix: str = "") -> Choice:
         """Deal with what the corridor ahead meets."""
@@ -381,7 +411,9 @@ class Strategy:
         elif path.kind is ObstacleKind.OVERHANG and crawl_ok:
             if path.distance <= self.distance(Skill.CRAWL, L):
                 return self.crawl(path, seen)
-        elif path.distance < self.distance(Skill.WALK, S) + WALL_MARGIN:
+        elif path.distance < self.distance(Skill.WALK, S) + WALL_MARGIN and not (
+            self.sidestep(memory, path)
+        ):
             if path.kind is ObstacleKind.CLIMBABLE or (
                 path.kind is ObstacleKind.OVERHANG and path.closed is None
             ):
@@ -394,6 +426,14 @@ class Strategy:
             f"{seen}; walk closer before dealing with it",
             [PlanStep(Skill.WALK, S, "approach the obstacle")],
         )
+
+    def sidestep(self, memory: Memory, path: PathReport) -> bool:
+        """On a detour, facing away from the way forward, a short free stretch is worth walking:
+        it carries the body sideways past the obstacle even if the walk ends at a wall."""
+        detour = abs(self.target(memory)) > max(self.s.heading_tolerance, 0.9)
+        last = memory.last
+        turned = last is not None and last[0] in TURN_SKILLS
+        return detour and turned and path.distance >= SIDESTEP_DISTANCE
 
     def go_around(self, scene: Scene, memory: Memory, why: str) -> Choice:
         """Turn toward the free heading nearest the way forward, keeping to one side."""
