@@ -43,8 +43,21 @@ def sim_course_map(name: str, seed: int | None = None) -> dict[str, Any]:
 
 
 def build_sim(spec: BackendSpec) -> Robot:
-    sim = _load("robot_driver.sim", "sim")
-    robot: Robot = sim.SimRobot(spec.course, seed=spec.seed, realtime=spec.realtime)
+    sim = _load("robot_driver.sim.robot", "sim")
+    # Live frames are rendered only for paced (watched) episodes: headless runs stay fast.
+    fps = spec.settings.runner.live_fps if spec.realtime else 0.0
+    spec.live.pushed = fps > 0
+
+    def on_frame(frame: Any) -> None:
+        spec.live.emit(frame.rgb, frame.pose)
+
+    robot: Robot = sim.SimRobot(
+        spec.course,
+        seed=spec.seed,
+        realtime=spec.realtime,
+        live_fps=fps,
+        on_frame=on_frame if fps > 0 else None,
+    )
     return robot
 
 

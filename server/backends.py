@@ -14,6 +14,7 @@ from typing import Any
 
 from robot_driver.robot import Robot
 from server.errors import BadRequestError
+from server.runner.live import LiveSink
 from server.settings import Settings
 
 
@@ -23,9 +24,11 @@ class BackendSpec:
 
     course: str | None
     location: str | None
-    seed: int | None
+    seed: int
     realtime: bool
     settings: Settings
+    #: where a backend that renders its own live frames hands them (see server.runner.live)
+    live: LiveSink = field(default_factory=lambda: LiveSink())
 
 
 RobotFactory = Callable[[BackendSpec], Robot]

@@ -57,8 +57,8 @@ class OperatorDecision(StrictModel):
     """Override mode: approve the proposal, replace it with another skill, or skip (no motion)."""
 
     action: Literal["approve", "replace", "skip"]
-    skill: Skill | None = None
-    magnitude: Magnitude | None = None
+    skill: Skill | None = Field(default=None, strict=False, description="e.g. Crawl")
+    magnitude: Magnitude | None = Field(default=None, strict=False, description="e.g. Small")
 
 
 class ErrorBody(BaseModel):

@@ -22,6 +22,8 @@ from pydantic_settings import (
     TomlConfigSettingsSource,
 )
 
+from robot_driver.go1.settings import Go1Settings
+
 CONFIG_ENV = "VLMPC_CONFIG"
 DEFAULT_CONFIG_FILE = "vlmpc.toml"
 
@@ -148,6 +150,7 @@ class Settings(BaseSettings):
     runner: RunnerSettings = RunnerSettings()
     defaults: DefaultSettings = DefaultSettings()
     models: ModelSettings = ModelSettings()
+    go1: Go1Settings = Go1Settings()
 
     @classmethod
     def settings_customise_sources(

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -139,7 +140,8 @@ async def _live(subscription: Subscription, episode_id: str, enabled: bool) -> N
                 data = event.data
                 progress = {True: "yes", False: "no", None: "-"}[data["progress"]]
                 skill = f"{data['skill']} {data['magnitude']}" if data["skill"] else "(none)"
-                excerpt = " ".join(str(data["reasoning"]).split())[:REASONING_EXCERPT]
+                plain = re.sub(r"[#*`]+|\bAnalysis:\s*", "", str(data["reasoning"]))
+                excerpt = " ".join(plain.split())[:REASONING_EXCERPT]
                 if data["error"]:
                     excerpt = f"[{data['error']}] {excerpt}"
                 rows.append(

@@ -51,7 +51,7 @@ from server.events import (
     StepRecordedEvent,
 )
 from server.metrics import Metrics
-from server.runner.live import LiveFrames, publish_frame
+from server.runner.live import LiveFrames, LiveSink, publish_frame
 from server.runner.recorder import Recorder, StepDraft
 from server.schemas import Proposal, StepOut
 from server.settings import RunnerSettings
@@ -102,6 +102,7 @@ class EpisodeRunner:
         recorder: Recorder,
         settings: RunnerSettings,
         metrics: Metrics | None = None,
+        live_sink: LiveSink | None = None,
     ) -> None:
         self.config = config
         self.id = config.id
@@ -134,6 +135,9 @@ class EpisodeRunner:
         self._choice: asyncio.Future[OperatorChoice] | None = None
         self._failures = 0
         self.live = LiveFrames(self)
+        if live_sink is not None:
+            live_sink.attach(self)
+            self.live.pushed = live_sink.pushed
 
     # ----------------------------------------------------------------- operator control
     @property

@@ -1,15 +1,21 @@
 """Frames for watchers: the decision frame of each step, and live frames while a skill runs.
 
-Live frames are taken at `live_fps` only while someone watches (no watcher, no rendering or
-encoding), encoded in a thread, and never stored. A failing live frame is logged and the live
-view pauses until the next skill; it never touches the episode.
+Live frames come one of two ways: a backend that renders during skills (the sim) pushes them
+into a `LiveSink`; for any other backend the runner polls `observe()` at `live_fps`. Either
+way they are encoded in a thread only while someone watches, never stored, and a frame that
+arrives while the previous one is still being encoded is dropped. A failing live frame is
+logged and the live view pauses until the next skill; it never touches the episode.
 """
 
 from __future__ import annotations
 
 import asyncio
 import logging
+import time
 from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
 
 from robot_driver.errors import RobotError
 from server.db.frames import StoredFrame, encode_jpeg
@@ -21,11 +27,12 @@ if TYPE_CHECKING:
     from server.runner.episode import EpisodeRunner
 
 log = logging.getLogger(__name__)
+FramePublished = tuple[StoredFrame | None, int | None]
 
 
 async def publish_frame(
     runner: EpisodeRunner, observation: Observation, *, step: int, live: bool, store: bool
-) -> tuple[StoredFrame | None, int | None]:
+) -> FramePublished:
     """Encode (in a thread), optionally store, and publish one frame and the pose with it."""
     watched = runner.bus.has_subscribers(runner.id)
     if observation.pose is not None:
@@ -54,18 +61,43 @@ async def publish_frame(
     return stored, frame_id
 
 
+class LiveSink:
+    """Where a backend that renders during skills pushes its live frames.
+
+    Created with the robot (the backend factory sets `pushed` when it will push), attached to
+    the runner when the episode starts.
+    """
+
+    def __init__(self) -> None:
+        self.pushed = False
+        self.fps = 0.0
+        self._runner: EpisodeRunner | None = None
+
+    def attach(self, runner: EpisodeRunner) -> None:
+        self._runner = runner
+
+    def emit(self, rgb: npt.NDArray[np.uint8], pose: Pose | None) -> None:
+        """Called on the event loop by the backend with each live frame."""
+        if self._runner is not None:
+            self._runner.live.offer(rgb, pose)
+
+
 class LiveFrames:
-    """The live-camera task of one runner, started for each skill."""
+    """The live view of one runner: pushed frames, or a polling task during each skill."""
 
     def __init__(self, runner: EpisodeRunner) -> None:
         self.runner = runner
         self._task: asyncio.Task[None] | None = None
+        self._encoding: asyncio.Future[FramePublished] | None = None
+        self._step = 0
+        self.pushed = False
 
     def start(self, step: int) -> None:
+        self._step = step
         fps = self.runner.settings.live_fps
-        if fps <= 0 or self._task is not None:
+        if self.pushed or fps <= 0 or self._task is not None:
             return
-        self._task = asyncio.create_task(self._loop(step, 1.0 / fps), name="live-frames")
+        self._task = asyncio.create_task(self._poll(1.0 / fps), name="live-frames")
 
     def stop(self) -> None:
         if self._task is not None:
@@ -77,7 +109,25 @@ class LiveFrames:
             PoseEvent(episode_id=self.runner.id, x=pose.x, y=pose.y, yaw=pose.yaw, live=live)
         )
 
-    async def _loop(self, step: int, period: float) -> None:
+    def offer(self, rgb: npt.NDArray[np.uint8], pose: Pose | None) -> None:
+        """A pushed frame: published unless the previous one is still being encoded."""
+        if pose is not None:
+            self.publish_pose(pose, live=True)
+        if not self.runner.bus.has_subscribers(self.runner.id):
+            return
+        if self._encoding is not None and not self._encoding.done():
+            return
+        observation = Observation(rgb=rgb, timestamp=time.time())
+        self._encoding = asyncio.ensure_future(
+            publish_frame(self.runner, observation, step=self._step, live=True, store=False)
+        )
+        self._encoding.add_done_callback(self._log_failure)
+
+    def _log_failure(self, task: asyncio.Future[FramePublished]) -> None:
+        if not task.cancelled() and task.exception() is not None:
+            log.warning("episode %s: live frame failed: %s", self.runner.id, task.exception())
+
+    async def _poll(self, period: float) -> None:
         loop = asyncio.get_running_loop()
         next_at = loop.time()
         while True:
@@ -88,7 +138,9 @@ class LiveFrames:
                 continue
             try:
                 observation = await self.runner.robot.observe()
-                await publish_frame(self.runner, observation, step=step, live=True, store=False)
+                await publish_frame(
+                    self.runner, observation, step=self._step, live=True, store=False
+                )
             except (RobotError, ValueError) as exc:
                 log.warning("episode %s: live frame failed: %s", self.runner.id, exc)
                 return

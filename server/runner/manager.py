@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import secrets
 import uuid
 from dataclasses import dataclass
 
@@ -25,6 +26,7 @@ from server.events import EventBus
 from server.metrics import Metrics
 from server.planners import BuiltPlanner, PlannerRegistry, PlannerSpec
 from server.runner.episode import EpisodeConfig, EpisodeRunner, OperatorChoice
+from server.runner.live import LiveSink
 from server.runner.recorder import Recorder
 from server.schemas import EpisodeCreate
 from server.settings import Settings
@@ -111,6 +113,8 @@ class EpisodeManager:
         task_text = request.task or d.task
         budget = request.budget_s or self.settings.runner.budget_s
         episode_id = uuid.uuid4().hex
+        seed = request.seed if request.seed is not None else secrets.randbelow(2**31)
+        live_sink = LiveSink()
 
         async with self._lock:
             self._check_capacity(backend_name, entry.physical)
@@ -119,7 +123,7 @@ class EpisodeManager:
                     method=method,
                     model=model,
                     history=request.history or d.history,
-                    seed=request.seed,
+                    seed=seed,
                     task=task_text,
                     skill_table=skills,
                     settings=self.settings,
@@ -130,9 +134,10 @@ class EpisodeManager:
                     BackendSpec(
                         course=course,
                         location=request.location,
-                        seed=request.seed,
+                        seed=seed,
                         realtime=request.realtime,
                         settings=self.settings,
+                        live=live_sink,
                     )
                 )
                 episode = Episode(
@@ -148,7 +153,7 @@ class EpisodeManager:
                     skill_table=skills.name,
                     task=task_text,
                     budget_s=budget,
-                    seed=request.seed,
+                    seed=seed,
                     realtime=request.realtime,
                     override=request.override,
                     success=False,
@@ -183,6 +188,7 @@ class EpisodeManager:
                 self.recorder,
                 self.settings.runner,
                 self.metrics,
+                live_sink,
             )
             task = asyncio.create_task(self._drive(runner, built), name=f"episode-{episode_id}")
             self._active[episode_id] = Active(runner, task, built, entry.physical)

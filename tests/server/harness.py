@@ -12,7 +12,7 @@ import contextlib
 import socket
 from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import httpx
 import uvicorn
@@ -20,6 +20,7 @@ import uvicorn
 from planner.base import Decision
 from server.api.app import create_app
 from server.backends import BackendEntry, BackendRegistry, default_backends
+from server.events import Event, Subscription
 from server.planners import (
     BuiltPlanner,
     MethodEntry,
@@ -72,6 +73,18 @@ class Lab:
 
         registry.register(MethodEntry("scripted", build, False, "test script"))
         return registry
+
+
+E = TypeVar("E", bound=Event)
+
+
+async def next_event(subscription: Subscription, kind: type[E], within: float = 10.0) -> E:
+    """The next event of `kind` on the bus (others are skipped); fails after `within` s."""
+    async with asyncio.timeout(within):
+        async for event in subscription:
+            if isinstance(event, kind):
+                return event
+    raise AssertionError(f"subscription closed before a {kind.__name__}")
 
 
 def free_socket() -> socket.socket:
