@@ -17,7 +17,7 @@ export MESA_SHADER_CACHE_DIR ?= $(CURDIR)/data/mesa-shader-cache
 .PHONY: run test lint sysdeps clean
 
 run: $(STAMP)
-	$(BIN)/vlmpc skills show paper
+	$(BIN)/vlmpc serve
 
 test: $(STAMP)
 	$(BIN)/ruff check .

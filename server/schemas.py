@@ -5,15 +5,21 @@ Runner events embed the same step model, so the WebSocket and REST views of a st
 
 from __future__ import annotations
 
-from datetime import datetime
-from typing import Any, Literal
+from datetime import UTC, datetime
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from server.db.models import Episode, Step
 from vlmpc_types import Magnitude, Skill
 
-Name = str
+
+def _as_utc(value: datetime) -> datetime:
+    """SQLite hands back naive datetimes; every stored time is UTC."""
+    return value if value.tzinfo is not None else value.replace(tzinfo=UTC)
+
+
+UtcDatetime = Annotated[datetime, AfterValidator(_as_utc)]
 
 
 class StrictModel(BaseModel):
@@ -87,8 +93,8 @@ class StepOut(BaseModel):
     model_config = ConfigDict(from_attributes=True)
 
     index: int
-    started_at: datetime
-    ended_at: datetime
+    started_at: UtcDatetime
+    ended_at: UtcDatetime
     source: str
     proposed_skill: str | None
     proposed_magnitude: str | None
@@ -141,9 +147,9 @@ class EpisodeOut(BaseModel):
     state: str
     end_reason: str | None
     success: bool
-    created_at: datetime
-    started_at: datetime | None
-    ended_at: datetime | None
+    created_at: UtcDatetime
+    started_at: UtcDatetime | None
+    ended_at: UtcDatetime | None
     backend: str
     course: str | None
     location: str | None

@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from planner.skills import PRESETS, SkillTableError, load_skill_table
-from server.cli import go1, plan, sim
+from server.cli import db, go1, plan, run, serve, sim
 from vlmpc_types import Magnitude, Skill
 
 app = typer.Typer(
@@ -17,6 +17,9 @@ app = typer.Typer(
 skills_app = typer.Typer(help="Inspect skill tables.", no_args_is_help=True)
 app.add_typer(skills_app, name="skills")
 app.command("plan")(plan.plan)
+app.command("serve")(serve.serve)
+app.command("run")(run.run)
+app.add_typer(db.db_app, name="db")
 app.add_typer(go1.go1_app, name="go1")
 sim.register(app)
 
