@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ import typer
 from planner.base import Decision, Planner
 from planner.clients import ClientSettings, SamplingParams, VlmClient, create_client
 from planner.errors import PlannerError, VlmError
-from planner.factory import METHODS, MODEL_METHODS, build_planner
+from planner.factory import METHODS, build_planner
 from planner.history import HistoryPolicy
 from planner.images import ImageSettings, read_rgb
 from planner.prompts import DEFAULT_PROMPTS, Task
@@ -68,19 +69,21 @@ def plan(
         rgb = read_rgb(image)
         client = (
             create_client(ClientSettings(model=model, timeout_s=timeout, max_retries=retries))
-            if method in MODEL_METHODS
+            if method != "random"
             else None
         )
     except (PlannerError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from exc
-    if sampling not in ("default", "paper", "none"):
+    if sampling == "paper":
+        params: SamplingParams | None = SamplingParams(max_tokens=max_tokens)
+    elif sampling == "none":
+        params = SamplingParams.none(max_tokens)
+    elif sampling == "default":
+        params = replace(client.default_sampling, max_tokens=max_tokens) if client else None
+    else:
         typer.echo(f"error: --sampling {sampling!r}: expected default, paper or none", err=True)
         raise typer.Exit(2)
-    params = SamplingParams(max_tokens=max_tokens) if sampling == "paper" else None
-    if sampling == "none" or (sampling == "default" and client is not None):
-        base = SamplingParams.none() if sampling == "none" else client.default_sampling  # type: ignore[union-attr]
-        params = SamplingParams(base.temperature, base.top_p, max_tokens)
     try:
         planner = build_planner(
             method,

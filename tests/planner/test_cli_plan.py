@@ -56,6 +56,8 @@ def test_plan_json_against_the_test_server(
     assert out["reasoning"].startswith("**Multi-Step Plan:**")
     assert out["usage"]["calls"] == 1 and out["usage"]["images_sent"] == 1
     assert out["method"] == "vlm-pc"
+    assert (request_body := fake_vlm.requests[0].body)["temperature"] == 0.7
+    assert request_body["top_p"] == 0.95 and request_body["max_tokens"] == 800
     (request,) = fake_vlm.requests
     assert request.user_texts() == [outdoor2["initial_prompt"]]
     assert len(request.images()) == 1
@@ -65,7 +67,7 @@ def test_plan_prints_the_decision_and_reasoning(fake_vlm: FakeVlmServer, image: 
     fake_vlm.push("An orange ball is ahead, the path is clear.\n\n**yes Walk Medium**")
     result = vlmpc(
         "plan", str(image), "--model", fake_vlm.spec(), "--goal", "an orange ball",
-        "--method", "no-multistep", "--detail", "low",
+        "--method", "no-multistep", "--detail", "low", "--sampling", "none",
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
@@ -75,6 +77,7 @@ def test_plan_prints_the_decision_and_reasoning(fake_vlm: FakeVlmServer, image: 
     text = fake_vlm.requests[0].user_texts()[0]
     assert "arrive at the location of an orange ball" in text
     assert fake_vlm.requests[0].messages[0]["content"][1]["image_url"]["detail"] == "low"
+    assert set(fake_vlm.requests[0].body) == {"model", "messages", "max_tokens"}
 
 
 def test_plan_reports_a_parse_failure_as_no_motion(fake_vlm: FakeVlmServer, image: Path) -> None:
