@@ -81,9 +81,11 @@ class Go1Settings(BaseModel):
     #: connect() fails when no valid HighState arrives within this time.
     connect_timeout: float = Field(default=2.0, gt=0)
     #: Motion stops when the newest HighState is older than this (link gone, robot off).
-    state_timeout: float = Field(default=0.25, gt=0)
-    #: Motion stops when the event loop has not ticked for this long (stalled loop).
-    loop_stall_timeout: float = Field(default=0.1, gt=0)
+    #: 0.3 s is 150 states at 500 Hz, and 18 cm of walking at the paper's fastest 0.6 m/s.
+    state_timeout: float = Field(default=0.3, gt=0)
+    #: Motion stops when the event loop has not ticked for this long (stalled loop). Below
+    #: ~0.2 s a busy 2-core machine trips it spuriously; stop() itself never waits for it.
+    loop_stall_timeout: float = Field(default=0.2, gt=0)
     #: An open-ended `drive()` stops when the caller has not fed it for this long.
     feed_timeout: float = Field(default=0.3, gt=0)
     limits: Go1Limits = Field(default_factory=Go1Limits)

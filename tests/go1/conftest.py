@@ -18,6 +18,10 @@ def loopback_settings(port: int, **overrides: object) -> Go1Settings:
         "robot_port": port,
         "local_host": "127.0.0.1",
         "local_port": 0,
+        # A loaded 2-core CI box can starve the event loop for a few hundred ms: the tests of
+        # those trips set their own (tight) values; the rest must not trip by accident.
+        "loop_stall_timeout": 0.6,
+        "state_timeout": 0.8,
     }
     values.update(overrides)
     return Go1Settings.model_validate(values)

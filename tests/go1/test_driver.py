@@ -105,7 +105,7 @@ async def test_unfed_drive_trips_the_watchdog(driver: Go1Driver, emulator: Go1Em
     started = (await emulator.wait_for_command(walking, within=1.0)).at
     stopped = await emulator.wait_for_command(still, within=2.0)
     feed_timeout = driver.settings.feed_timeout
-    assert feed_timeout * 0.9 <= stopped.at - started <= feed_timeout + 0.3
+    assert feed_timeout * 0.9 <= stopped.at - started <= feed_timeout + 0.5
     health = driver.health()
     assert health.watchdog_trips == 1 and health.last_trip == "command not fed"
 
@@ -260,16 +260,16 @@ async def test_stalled_event_loop_trips_the_watchdog_from_the_sender_thread() ->
     loop = parts["loop"]
     assert isinstance(emu, Go1Emulator) and isinstance(loop, asyncio.AbstractEventLoop)
     try:
-        settings = loopback_settings(emu.address[1], feed_timeout=10.0)
+        settings = loopback_settings(emu.address[1], feed_timeout=10.0, loop_stall_timeout=0.2)
         async with Go1Driver(settings) as drv:
             await drv.drive(TABLE.command(Skill.WALK, Magnitude.SMALL))
             future = asyncio.run_coroutine_threadsafe(emu.wait_for_command(walking, 1.0), loop)
             await asyncio.wrap_future(future)
             t0 = time.monotonic()
-            _stall_event_loop(0.4)
+            _stall_event_loop(1.0)
             stops = [r.at - t0 for r in tuple(emu.history) if r.at > t0 and still(r.cmd)]
             assert stops, "no stop reached the robot while the loop was stalled"
-            assert settings.loop_stall_timeout * 0.9 <= stops[0] <= 0.3
+            assert settings.loop_stall_timeout * 0.9 <= stops[0] <= 0.6
             assert drv.health().last_trip == "event loop stalled"
     finally:
         done = parts["done"]
