@@ -23,7 +23,8 @@ from vlmpc_types import Pose
 def write_image(path: Path, rgb: RGB, quality: int = 90) -> Path:
     """Write an RGB image (PNG or JPEG by suffix), creating the folder."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    params = [cv2.IMWRITE_JPEG_QUALITY, quality] if path.suffix.lower() in (".jpg", ".jpeg") else []
+    jpeg = path.suffix.lower() in (".jpg", ".jpeg")
+    params = [cv2.IMWRITE_JPEG_QUALITY, quality] if jpeg else [cv2.IMWRITE_PNG_COMPRESSION, 9]
     if not cv2.imwrite(str(path), np.ascontiguousarray(rgb[:, :, ::-1]), params):
         raise OSError(f"could not write {path}")
     return path

@@ -6,6 +6,7 @@ import pytest
 
 from planner.skills import SkillTable
 from tests.sim.conftest import MakeRobot, run_plan
+from vlmpc_types import Pose
 
 # One scripted solution per course, following the paper's description of each.
 SOLUTIONS = {
@@ -102,3 +103,17 @@ async def test_bench_blocks_walking_but_not_crawling(
     crawled = await run_plan(robot, table, "CL")
     assert crawled[0].moved and crawled[0].pose_after is not None
     assert crawled[0].pose_after.x > 4.0 and crawled[0].pose_after.z < 0.2, "crawl leaves it low"
+
+
+async def test_outdoor_3_hill_is_walked_up_and_down(
+    make_robot: MakeRobot, table: SkillTable
+) -> None:
+    robot = await make_robot("outdoor-3")
+    await robot.place(Pose(1.7, 0.0, 0.0))  # past the curb, facing the hill
+    heights = []
+    for _ in range(6):
+        result = (await run_plan(robot, table, "WS"))[0]
+        heights.append(result.info["support_height"])
+    assert max(heights) == pytest.approx(0.3, abs=0.02), "on the hill top"
+    assert result.pose_after is not None and 5.0 < result.pose_after.x < 5.9, "then the plank"
+    assert "plank" in result.info["contacts"]
