@@ -167,6 +167,7 @@ def main() -> None:
         f"stop latency  p50 {sl['p50_ms']:.3f} ms  p99 {sl['p99_ms']:.3f} ms  "
         f"max {sl['max_ms']:.3f} ms  (bound: 50 ms)"
     )
+    print(f"machine load average {figures['load_average_1min']:.2f} on {figures['cpus']} CPUs")
     print(json.dumps(figures))
 
 
