@@ -86,6 +86,9 @@ async def trial(course: str) -> dict[str, Any]:
     table = load_skill_table("paper")
     started = time.perf_counter()
     async with SimRobot(course, seed=0, stop_at_goal=False) as robot:
+        await robot.observe()  # build the world and the renderer: counted as setup
+        setup = time.perf_counter() - started
+        started = time.perf_counter()
         skill_s, decisions = 0.0, 0
         i = 0
         while skill_s < 100.0 - 1e-9:
@@ -100,6 +103,7 @@ async def trial(course: str) -> dict[str, Any]:
         "skill_seconds": round(skill_s, 3),
         "decisions": decisions,
         "wall_seconds": wall,
+        "setup_seconds": setup,
         "speedup": skill_s / wall,
     }
 
@@ -126,7 +130,8 @@ def main() -> None:
     t = asyncio.run(trial(args.course))
     print(
         f"scripted trial: {t['skill_seconds']:.0f} s of skills, {t['decisions']} head renders, "
-        f"{t['wall_seconds']:.2f} s wall = {t['speedup']:.0f}x faster than real time"
+        f"{t['wall_seconds']:.2f} s wall = {t['speedup']:.0f}x faster than real time "
+        f"(+{t['setup_seconds']:.2f} s to build the world and its renderer)"
     )
     print(
         json.dumps(
@@ -140,6 +145,7 @@ def main() -> None:
                     k: {kk: round(vv, 2) for kk, vv in v.items()} for k, v in renders.items()
                 },
                 "trial_wall_seconds": round(t["wall_seconds"], 3),
+                "trial_setup_seconds": round(t["setup_seconds"], 3),
                 "trial_skill_seconds": t["skill_seconds"],
                 "trial_decisions": t["decisions"],
                 "trial_speedup": round(t["speedup"], 1),
