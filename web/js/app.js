@@ -107,6 +107,7 @@ function askToken(reason) {
   const lead = dialog.querySelector("p");
   if (reason) lead.dataset.reason = reason;
   input.value = "";
+  dialog.returnValue = "";
   return new Promise((resolve) => {
     dialog.addEventListener(
       "close",

@@ -87,9 +87,9 @@ export function mount(view, route) {
     endBanner,
     h("div", { class: "live-grid" },
       h("div", { class: "main-col" },
-        panel("Camera · egocentric", h("div", { class: "body flush" }, video), h("span", { class: "faint", id: "frame-meta" }, "")),
-        panel("Timeline", timelineBody, legend()),
-        h("div", { class: "views" },
+        panel("Camera · egocentric", h("div", { class: "body flush" }, video), h("span", { class: "faint", id: "frame-meta" }, ""), "p-video"),
+        panel("Timeline", timelineBody, legend(), "p-timeline"),
+        h("div", { class: "views p-views" },
           panel("Map", h("div", { class: "body flush" }, mapCanvas), mapNote),
           panel("Chase", h("div", { class: "body flush" }, followCanvas, chaseImg), chaseNote)),
       ),
@@ -98,16 +98,16 @@ export function mount(view, route) {
           h("div", { class: "controls" }, stopBig, estop, pauseBtn, successBtn),
           h("label", { class: "checks", style: "text-transform:none;font-size:13px;color:var(--text);letter-spacing:0" },
             h("span", { class: "row" }, overrideBox, "Override mode: approve or replace each skill")),
-          proposalBox, skillGrid)),
+          proposalBox, skillGrid), null, "p-control"),
         panel("Now", h("div", { class: "body", style: "display:flex;flex-direction:column;gap:8px" },
           h("div", { class: "now" }, h("span", { class: "muted" }, "progress"), progressEl, h("span", { class: "grow" }), nowSkill),
-          nowDetail, skillBar, h("h2", {}, "Plan"), planList)),
-        panel("Reasoning", h("div", { class: "body" }, reasoning), h("span", { class: "faint", id: "reasoning-step" }, "")),
+          nowDetail, skillBar, h("h2", {}, "Plan"), planList), null, "p-now"),
+        panel("Reasoning", h("div", { class: "body" }, reasoning), h("span", { class: "faint", id: "reasoning-step" }, ""), "p-reasoning"),
         panel("Budget · model", h("div", { class: "body", style: "display:flex;flex-direction:column;gap:8px" },
           h("div", { class: "row" }, h("span", { class: "num", id: "budget-text" }, "—"), h("span", { class: "grow" }), h("span", { class: "muted num", id: "budget-wall" }, "")),
           budgetBar,
-          h("div", { class: "stats" }, stat("steps", "steps"), stat("latency", "last latency"), stat("mean-latency", "mean latency"), stat("tokens", "tokens in/out")))),
-        panel("Events", logEl),
+          h("div", { class: "stats" }, stat("steps", "steps"), stat("latency", "last latency"), stat("mean-latency", "mean latency"), stat("tokens", "tokens in/out"))), null, "p-budget"),
+        panel("Events", logEl, null, "p-events"),
       ),
     ),
   );
@@ -211,7 +211,13 @@ export function mount(view, route) {
     const word = progressWord(st.decision ? st.decision.progress : null);
     progressEl.textContent = st.decision ? word.toUpperCase() : "—";
     progressEl.className = `progress-word ${word}`;
-    if (st.thinking && (!cur || cur.index < st.thinking.step)) {
+    const pending = st.episode && !TERMINAL.has(st.episode.state) ? st.episode.pending : null;
+    if (pending) {
+      nowSkill.textContent = "awaiting you";
+      nowSkill.style.color = "var(--warn)";
+      nowDetail.textContent = `step ${pending.step}: approve, skip or replace the proposal`;
+      skillBar.firstChild.style.width = "0%";
+    } else if (st.thinking && (!cur || cur.index < st.thinking.step)) {
       nowSkill.textContent = "thinking…";
       nowSkill.style.color = "var(--muted)";
       nowDetail.textContent = `step ${st.thinking.step}: asking ${st.thinking.model || "the planner"}`;
@@ -296,6 +302,9 @@ export function mount(view, route) {
     renderNow();
     loadCourse(e);
     log(`snapshot: ${e.state}, ${(e.steps || []).length} steps`);
+    if (ACTIVE.has(e.state) && !st.thinking && !st.current && (e.steps || []).length === e.step_count && !st.reply) {
+      setReasoning(null, `Joined during step ${e.step_count}: its reply shows once the step is recorded.`, true);
+    }
   }
 
   function onEvent(evt) {
@@ -334,6 +343,7 @@ export function mount(view, route) {
       case "approval_request":
         if (st.episode) st.episode.pending = { step: evt.step, skill: evt.skill, magnitude: evt.magnitude };
         renderProposal(st.episode.pending);
+        renderNow();
         log(`step ${evt.step}: waiting for the operator (proposal ${evt.skill || "none"} ${evt.magnitude || ""})`);
         break;
       case "skill_started":
@@ -358,6 +368,14 @@ export function mount(view, route) {
         break;
       case "step":
         addStep(evt.data);
+        if (!st.reply || st.reply.step < evt.data.index) {
+          // Joined mid-step (the snapshot holds recorded steps only): the record has the reply.
+          const d = evt.data;
+          st.reply = { step: d.index, reasoning: d.reasoning, plan: d.plan, latency_s: d.decide_seconds };
+          st.decision = { step: d.index, progress: d.progress, skill: d.skill };
+          setReasoning(d.index, d.reasoning);
+          renderNow();
+        }
         break;
       case "error":
         log(`${evt.fatal ? "FATAL " : ""}error${evt.step !== null && evt.step !== undefined ? ` (step ${evt.step})` : ""}: ${evt.message}`, true);

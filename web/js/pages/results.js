@@ -95,7 +95,7 @@ function barChart({ courses, methods, cells }, key, label, max) {
   const H = 220;
   const pad = { l: 36, r: 8, t: 10, b: 40 };
   const gw = (W - pad.l - pad.r) / Math.max(1, courses.length);
-  const bw = Math.max(3, (gw - 10) / Math.max(1, methods.length));
+  const bw = Math.min(36, Math.max(3, (gw - 10) / Math.max(1, methods.length)));
   const y = (v) => pad.t + (H - pad.t - pad.b) * (1 - v / max);
   const svg = s("svg", { viewBox: `0 0 ${W} ${H}`, width: "100%", role: "img", "aria-label": label });
   for (let t = 0; t <= 4; t++) {
@@ -103,7 +103,7 @@ function barChart({ courses, methods, cells }, key, label, max) {
     svg.append(s("line", { x1: pad.l, x2: W - pad.r, y1: y(v), y2: y(v), stroke: "#1d222c" }), s("text", { x: pad.l - 4, y: y(v) + 3, "text-anchor": "end" }, v.toFixed(0)));
   }
   courses.forEach((c, ci) => {
-    const x0 = pad.l + ci * gw + 5;
+    const x0 = pad.l + ci * gw + 5 + (gw - 10 - bw * methods.length) / 2;
     methods.forEach((m, mi) => {
       const cell = cells.get(`${c}|${m}`);
       if (!cell) return;
@@ -112,7 +112,7 @@ function barChart({ courses, methods, cells }, key, label, max) {
       rect.append(s("title", {}, `${m} on ${c}: ${v.toFixed(1)}`));
       svg.append(rect);
     });
-    svg.append(s("text", { x: x0 + (gw - 10) / 2, y: H - pad.b + 14, "text-anchor": "middle" }, c));
+    svg.append(s("text", { x: x0 + (bw * methods.length) / 2, y: H - pad.b + 14, "text-anchor": "middle" }, c));
   });
   return svg;
 }
@@ -155,7 +155,7 @@ export function mount(view) {
       h("div", { class: "charts" },
         h("section", { class: "panel" }, h("header", {}, h("h2", {}, "Success (%)")), h("div", { class: "body" }, barChart(summary, "success", "success rate", 100)), chartLegend(summary.methods)),
         h("section", { class: "panel" }, h("header", {}, h("h2", {}, "Average time (s) ↓")), h("div", { class: "body" },
-          barChart(summary, "avg", "average time", Math.max(10, ...[...summary.cells.values()].map((c) => c.avg)))), chartLegend(summary.methods))),
+          barChart(summary, "avg", "average time", Math.ceil(Math.max(10, ...[...summary.cells.values()].map((c) => c.avg)) / 20) * 20)), chartLegend(summary.methods))),
     );
   }
 

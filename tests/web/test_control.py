@@ -1,0 +1,124 @@
+"""Control from the browser: STOP on the keyboard, override mode, a dropped socket, the token."""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import pytest
+from playwright.sync_api import Page, WebSocketRoute, expect
+
+from tests.web.conftest import LiveService, screenshot
+
+LIVE_SOCKET = re.compile(r"/ws/episodes/")
+
+
+def open_live(page: Page, episode_id: str) -> None:
+    page.goto(f"/#/episodes/{episode_id}")
+    expect(page.locator("#live-video")).to_have_attribute(
+        "data-drawn", re.compile(r"\d"), timeout=20_000
+    )
+
+
+@pytest.mark.parametrize("key", ["Space", "Escape"])
+def test_stop_key_stops_the_episode_within_a_second(
+    page: Page, service: LiveService, key: str
+) -> None:
+    episode = service.start_episode(course="outdoor-1", budget_s=60)
+    open_live(page, episode["id"])
+    page.keyboard.press(key)
+    expect(page.locator("#episode-state")).to_have_text("stopped", timeout=1_000)
+    assert service.episode(episode["id"])["state"] == "stopped"
+
+
+def test_space_in_a_text_field_types_a_space_but_escape_still_stops(
+    page: Page, service: LiveService
+) -> None:
+    episode = service.start_episode(course="indoor-2", budget_s=60)
+    page.goto("/#/start")
+    expect(page.locator("#stop-scope")).to_have_text("1 running")
+    page.fill("#in-task", "red")
+    page.locator("#in-task").press("Space")
+    expect(page.locator("#in-task")).to_have_value("red ")
+    assert service.episode(episode["id"])["state"] in ("created", "running")
+    page.locator("#in-task").press("Escape")
+    service.wait_for(episode["id"], lambda e: e["state"] == "stopped", within=2)
+    expect(page.locator("#stop-scope")).to_have_text("nothing running")
+
+
+def test_override_approve_then_replace(page: Page, service: LiveService) -> None:
+    episode = service.start_episode(course="indoor-1", budget_s=60, override=True)
+    page.goto(f"/#/episodes/{episode['id']}")
+    expect(page.locator("#override-toggle")).to_be_checked()
+    expect(page.locator("#proposal")).to_contain_text("Step 0: model proposes", timeout=20_000)
+    screenshot(page, "override")
+    page.click("#approve")
+    first = service.wait_for(episode["id"], lambda e: len(e["steps"]) >= 1, within=30)
+    assert first["steps"][0]["source"] == "approved"
+    expect(page.locator("#proposal")).to_contain_text("Step 1: model proposes", timeout=20_000)
+    page.click('#skill-grid button[data-skill="Crawl"][data-magnitude="Small"]')
+    second = service.wait_for(episode["id"], lambda e: len(e["steps"]) >= 2, within=30)
+    step = second["steps"][1]
+    assert (step["source"], step["skill"], step["magnitude"]) == ("replaced", "Crawl", "Small")
+    expect(page.locator('.tl-step[data-index="1"]')).to_contain_text("CS")
+    page.click("#stop-episode")
+    expect(page.locator("#episode-state")).to_have_text("stopped", timeout=1_000)
+
+
+def test_socket_drop_is_reported_and_stop_still_works(page: Page, service: LiveService) -> None:
+    state: dict[str, Any] = {"route": None, "dropped": False}
+
+    def handler(ws: WebSocketRoute) -> None:
+        if state["dropped"]:
+            ws.close(code=4000, reason="test: link down")
+            return
+        ws.connect_to_server()
+        state["route"] = ws
+
+    page.route_web_socket(LIVE_SOCKET, handler)
+    episode = service.start_episode(course="outdoor-2", budget_s=60)
+    open_live(page, episode["id"])
+    expect(page.locator("#link-status")).to_have_text("live link")
+    state["dropped"] = True
+    state["route"].close(code=4000, reason="test: link down")
+    expect(page.locator("#link-status")).to_have_text("link lost")
+    expect(page.locator("#live-banner")).to_contain_text("Controls still work")
+    screenshot(page, "link-lost")
+    page.click("#stop-episode")
+    expect(page.locator("#episode-state")).to_have_text("stopped", timeout=1_000)
+    assert service.episode(episode["id"])["state"] == "stopped"
+
+
+def test_token_comes_from_the_page_and_never_appears_in_a_url(
+    page: Page, service: LiveService
+) -> None:
+    urls: list[str] = []
+    page.on("request", lambda request: urls.append(request.url))
+    page.on("websocket", lambda ws: urls.append(ws.url))
+    episode = service.start_episode(course="indoor-1", budget_s=60)
+    open_live(page, episode["id"])
+    meta = page.locator('meta[name="vlmpc-token"]')
+    assert meta.get_attribute("content") == service.token
+    page.click("#stop-episode")
+    expect(page.locator("#episode-state")).to_have_text("stopped", timeout=1_000)
+    assert any("/stop" in url for url in urls)
+    assert not [url for url in urls if service.token in url]
+    assert service.token not in page.url
+
+
+def test_without_a_token_the_page_asks_once_then_stops(page: Page, service: LiveService) -> None:
+    episode = service.start_episode(course="indoor-1", budget_s=60)
+    open_live(page, episode["id"])
+    # As served to a client that is not on loopback: the page carries no token.
+    page.evaluate("document.querySelector('meta[name=\"vlmpc-token\"]').remove()")
+    page.click("#token-button")
+    page.keyboard.press("Escape")
+    expect(page.locator("#token-button")).to_have_text("token needed")
+    assert service.episode(episode["id"])["state"] in ("created", "running")
+    page.click("#stop-episode")
+    expect(page.locator("#token-dialog")).to_be_visible()
+    page.fill("#token-input", service.token)
+    page.click("#token-save")
+    expect(page.locator("#episode-state")).to_have_text("stopped", timeout=2_000)
+    assert page.evaluate("sessionStorage.getItem('vlmpc-token')") == service.token
+    expect(page.locator("#token-button")).to_have_text("token ✓")
