@@ -30,8 +30,11 @@ class FakeRobot(Robot):
         time_scale: float = 0.0,
         goal_after: int | None = None,
         fail_after: int | None = None,
+        frame_size: tuple[int, int] = (64, 48),
     ) -> None:
         self.physical = physical
+        self.frame_size = frame_size
+        self._rng = np.random.default_rng(7)
         self.time_scale = time_scale
         self.goal_after = goal_after
         self.fail_after = fail_after
@@ -88,9 +91,13 @@ class FakeRobot(Robot):
         self.estops.append(time.monotonic())
 
     async def observe(self) -> Observation:
-        rgb = np.zeros((48, 64, 3), dtype=np.uint8)
-        rgb[..., 0] = int(len(self.executed) * 37 % 255)
-        rgb[10:20, 10:30, 1] = 200
+        width, height = self.frame_size
+        if width > 64:  # big noisy frames: hundreds of kB of JPEG each
+            rgb = self._rng.integers(0, 255, (height, width, 3), dtype=np.uint8)
+        else:
+            rgb = np.zeros((height, width, 3), dtype=np.uint8)
+            rgb[..., 0] = int(len(self.executed) * 37 % 255)
+            rgb[10:20, 10:30, 1] = 200
         return Observation(rgb=rgb, timestamp=time.time(), pose=self.pose)
 
     def state(self) -> RobotState:

@@ -18,8 +18,9 @@ import httpx
 import uvicorn
 
 from planner.base import Decision
+from robot_driver.robot import Robot
 from server.api.app import create_app
-from server.backends import BackendEntry, BackendRegistry, default_backends
+from server.backends import BackendEntry, BackendRegistry, BackendSpec, default_backends
 from server.events import Event, Subscription
 from server.planners import (
     BuiltPlanner,
@@ -39,8 +40,10 @@ class Lab:
     time_scale: float = 0.0
     goal_after: int | None = None
     fail_after: int | None = None
+    frame_size: tuple[int, int] = (64, 48)
     script: list[Decision] = field(default_factory=lambda: [walk()])
     robots: list[FakeRobot] = field(default_factory=list)
+    sim_robots: list[Robot] = field(default_factory=list)
     planners: list[ScriptedPlanner] = field(default_factory=list)
 
     def robot(self, physical: bool) -> FakeRobot:
@@ -49,12 +52,22 @@ class Lab:
             time_scale=self.time_scale,
             goal_after=self.goal_after,
             fail_after=self.fail_after,
+            frame_size=self.frame_size,
         )
         self.robots.append(robot)
         return robot
 
     def backends(self) -> BackendRegistry:
         registry = default_backends()
+        sim = registry.get("sim")
+        build_real = sim.factory
+
+        def build_sim(spec: BackendSpec) -> Robot:
+            robot = build_real(spec)
+            self.sim_robots.append(robot)
+            return robot
+
+        sim.factory = build_sim
         registry.register(
             BackendEntry("fake", lambda spec: self.robot(False), False, "fake sim robot")
         )
