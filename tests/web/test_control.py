@@ -122,3 +122,30 @@ def test_without_a_token_the_page_asks_once_then_stops(page: Page, service: Live
     expect(page.locator("#episode-state")).to_have_text("stopped", timeout=2_000)
     assert page.evaluate("sessionStorage.getItem('vlmpc-token')") == service.token
     expect(page.locator("#token-button")).to_have_text("token ✓")
+
+
+def test_pause_resume_then_mark_success(page: Page, service: LiveService) -> None:
+    episode = service.start_episode(course="indoor-2", budget_s=60)
+    open_live(page, episode["id"])
+    page.click("#pause-episode")
+    expect(page.locator("#pause-episode")).to_have_text("Resume")
+    service.wait_for(episode["id"], lambda e: e["state"] == "paused", within=15)
+    expect(page.locator("#episode-state")).to_have_text("paused")
+    page.click("#pause-episode")
+    expect(page.locator("#episode-state")).to_have_text("running")
+    assert service.episode(episode["id"])["state"] == "running"
+    success = page.locator("#success-episode")
+    success.click()
+    expect(success).to_have_text("Confirm success?")
+    assert service.episode(episode["id"])["state"] == "running"
+    success.click()
+    expect(page.locator("#episode-state")).to_have_text("succeeded", timeout=2_000)
+    assert service.episode(episode["id"])["end_reason"] == "operator marked success"
+
+
+def test_estop_ends_the_episode(page: Page, service: LiveService) -> None:
+    episode = service.start_episode(course="outdoor-1", budget_s=60)
+    open_live(page, episode["id"])
+    page.click("#estop-episode")
+    expect(page.locator("#episode-state")).to_have_text("stopped", timeout=1_000)
+    assert service.episode(episode["id"])["end_reason"] == "e-stop"

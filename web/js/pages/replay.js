@@ -42,7 +42,7 @@ export function mount(view, route) {
   const poseEl = h("dl", { class: "kv", id: "replay-pose" });
   const replyEl = h("pre", { class: "reply", id: "replay-reply" }, "");
   const callsEl = h("div", { class: "muted", id: "replay-calls" });
-  const planEl = h("ol", { class: "plan", id: "replay-plan" });
+  const planEl = h("ol", { class: "plan recorded", id: "replay-plan" });
   const mapCanvas = h("canvas", { class: "map-canvas", id: "replay-map" });
   const timelineBody = h("div", { class: "body flush" });
   const timeline = new Timeline(timelineBody, { onSelect: (i) => go(i) });
