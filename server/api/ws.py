@@ -42,6 +42,7 @@ router = APIRouter()
 
 CLOSE_NORMAL = 1000
 CLOSE_TRY_AGAIN = 1013
+ACK_GRACE_S = 2.0
 SIMPLE_COMMANDS = ("stop", "estop", "pause", "resume", "success")
 
 
@@ -63,8 +64,12 @@ async def episode_socket(websocket: WebSocket, episode_id: str) -> None:
         if EpisodeState(snapshot["state"]).terminal and svc.manager.runner(episode_id) is None:
             await websocket.close(code=CLOSE_NORMAL, reason="episode has ended")
             return
-        sender = asyncio.create_task(_send_events(websocket, subscription))
-        receiver = asyncio.create_task(_receive_commands(websocket, svc, episode_id, authorized))
+        idle = asyncio.Event()
+        idle.set()
+        sender = asyncio.create_task(_send_events(websocket, subscription, idle))
+        receiver = asyncio.create_task(
+            _receive_commands(websocket, svc, episode_id, authorized, idle)
+        )
         done, pending = await asyncio.wait({sender, receiver}, return_when=asyncio.FIRST_COMPLETED)
         for task in pending:
             task.cancel()
@@ -80,13 +85,18 @@ async def episode_socket(websocket: WebSocket, episode_id: str) -> None:
         subscription.close()
 
 
-async def _send_events(websocket: WebSocket, subscription: Subscription) -> None:
+async def _send_events(
+    websocket: WebSocket, subscription: Subscription, idle: asyncio.Event
+) -> None:
     try:
         async for event in subscription:
             await websocket.send_text(event.model_dump_json())
             if isinstance(event, FrameEvent):
                 await websocket.send_bytes(event.jpeg)
             elif isinstance(event, EpisodeStateEvent) and EpisodeState(event.state).terminal:
+                # A stop sent on this socket gets its ack before the close.
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(idle.wait(), ACK_GRACE_S)
                 await websocket.close(code=CLOSE_NORMAL, reason=f"episode {event.state}")
                 return
     except SubscriberOverflowError as exc:
@@ -94,10 +104,12 @@ async def _send_events(websocket: WebSocket, subscription: Subscription) -> None
 
 
 async def _receive_commands(
-    websocket: WebSocket, svc: Services, episode_id: str, authorized: bool
+    websocket: WebSocket, svc: Services, episode_id: str, authorized: bool, idle: asyncio.Event
 ) -> None:
     while True:
+        idle.set()
         message = await websocket.receive_json()
+        idle.clear()
         command = message.get("type") if isinstance(message, dict) else None
         if command == "auth":
             if not token_ok(str(message.get("token", "")), svc.token):

@@ -1,0 +1,117 @@
+"""kill -9 of `vlmpc serve` mid-episode, then a restart: the episode is interrupted and every
+step that was committed is still there (the real CLI process, real SQLite in a tmp folder)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+from websockets.sync.client import connect
+
+from tests.server.harness import TOKEN, free_socket
+
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+
+
+class ServeProcess:
+    def __init__(self, data_dir: Path) -> None:
+        sock = free_socket()
+        self.port = sock.getsockname()[1]
+        sock.close()
+        env = {**os.environ, "VLMPC_TOKEN": TOKEN, "VLMPC_RUNNER__LIVE_FPS": "0"}
+        self.process = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "server.cli.main",
+                "serve",
+                "--port",
+                str(self.port),
+                "--data-dir",
+                str(data_dir),
+            ],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.banner = self._wait_ready()
+
+    def _wait_ready(self) -> list[str]:
+        """Read the output until uvicorn says it listens (bounded by the test timeout)."""
+        assert self.process.stdout is not None
+        lines = []
+        for line in self.process.stdout:
+            lines.append(line)
+            if "Uvicorn running on" in line:
+                return lines
+        raise AssertionError("serve exited early:\n" + "".join(lines))
+
+    def kill(self) -> None:
+        self.process.send_signal(signal.SIGKILL)
+        self.process.wait(10)
+
+    def terminate(self) -> None:
+        if self.process.poll() is None:
+            self.process.terminate()
+            self.process.wait(20)
+        if self.process.stdout is not None:
+            self.process.stdout.close()
+
+
+@pytest.fixture
+def data_dir(tmp_path: Path) -> Iterator[Path]:
+    yield tmp_path / "data"
+
+
+def test_kill_9_mid_episode_then_restart_marks_it_interrupted(data_dir: Path) -> None:
+    first = ServeProcess(data_dir)
+    try:
+        assert any("vlmpc dashboard: http://127.0.0.1:" in line for line in first.banner)
+        assert any(TOKEN in line for line in first.banner)
+        with httpx.Client(base_url=first.url, timeout=30) as client:
+            created = client.post(
+                "/api/episodes",
+                json={"backend": "sim", "course": "indoor-1", "method": "random", "seed": 9},
+                headers=AUTH,
+            )
+            assert created.status_code == 201, created.text
+            episode_id = created.json()["id"]
+        seen_steps = []
+        with connect(f"ws://127.0.0.1:{first.port}/ws/episodes/{episode_id}") as ws:
+            for message in ws:
+                if isinstance(message, str):
+                    event = json.loads(message)
+                    if event["type"] == "step":
+                        seen_steps.append(event["step"])
+                        if len(seen_steps) == 2:
+                            break
+        first.kill()
+    finally:
+        first.terminate()
+
+    second = ServeProcess(data_dir)
+    try:
+        with httpx.Client(base_url=second.url, timeout=30) as client:
+            episode = client.get(f"/api/episodes/{episode_id}").json()
+            assert episode["state"] == "interrupted"
+            assert "interrupted" in episode["end_reason"]
+            indices = [s["index"] for s in episode["steps"]]
+            assert indices[: len(seen_steps)] == seen_steps
+            assert indices == list(range(len(indices)))
+            for step in episode["steps"]:
+                frame = client.get(step["frame_url"])
+                assert frame.status_code == 200 and frame.content[:2] == b"\xff\xd8"
+            assert (
+                client.post(f"/api/episodes/{episode_id}/resume", headers=AUTH).status_code == 409
+            )
+    finally:
+        second.terminate()
