@@ -464,7 +464,11 @@ export function mount(view, route) {
   // ------------------------------------------------------------ controls
   function apply(result) {
     if (!result || !alive || result.id !== id) return;
-    st.episode = { ...st.episode, ...result };
+    const next = { ...st.episode, ...result };
+    // A control's reply can be older than the socket's latest state event (the runner moves on
+    // while the reply is sent): with the link up, only an ended state from REST overrides it.
+    if (st.linkState === "open" && st.episode && !TERMINAL.has(result.state)) next.state = st.episode.state;
+    st.episode = next;
     renderEpisode();
   }
 
