@@ -1,0 +1,113 @@
+"""What the model methods cost: tokens per episode and model latency, per method and history.
+
+Tokens come from the usage each step recorded (the provider's own counts: prompt, completion,
+cached; image tokens where the provider reports them, else the client's estimate; images sent).
+Latency is per decision (the planner's whole decide, re-asks included) and per model call.
+Methods that ask no model appear with zeros, so a report shows what the baselines cost too.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from dataclasses import dataclass
+from typing import Any
+
+from server.eval.plan import Arm
+from server.eval.results import TrialRecord
+
+
+def percentile(values: list[float], q: float) -> float:
+    """Nearest-rank percentile (0 for no values): what one would read off a sorted list."""
+    if not values:
+        return 0.0
+    ordered = sorted(values)
+    rank = max(0, min(len(ordered) - 1, math.ceil(q / 100 * len(ordered)) - 1))
+    return ordered[rank]
+
+
+@dataclass(frozen=True, slots=True)
+class CostRow:
+    arm: Arm
+    episodes: int
+    decisions: int
+    prompt_tokens: float
+    completion_tokens: float
+    cached_tokens: float
+    images_sent: float
+    image_tokens: float
+    latency_mean_s: float
+    latency_p50_s: float
+    latency_p95_s: float
+    call_latency_mean_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "method": self.arm.method,
+            "model": self.arm.model,
+            "history": self.arm.history,
+            "label": self.arm.label,
+            "episodes": self.episodes,
+            "decisions": self.decisions,
+            "prompt_tokens_per_episode": round(self.prompt_tokens, 1),
+            "completion_tokens_per_episode": round(self.completion_tokens, 1),
+            "cached_tokens_per_episode": round(self.cached_tokens, 1),
+            "images_per_episode": round(self.images_sent, 1),
+            "image_tokens_per_episode": round(self.image_tokens, 1),
+            "decision_latency_mean_s": round(self.latency_mean_s, 4),
+            "decision_latency_p50_s": round(self.latency_p50_s, 4),
+            "decision_latency_p95_s": round(self.latency_p95_s, 4),
+            "call_latency_mean_s": round(self.call_latency_mean_s, 4),
+        }
+
+
+def cost_rows(records: list[TrialRecord]) -> list[CostRow]:
+    """One row per arm (method, model, history policy), in first-seen order."""
+    by_arm: dict[Arm, list[TrialRecord]] = {}
+    for record in records:
+        by_arm.setdefault(record.trial.arm, []).append(record)
+    rows = []
+    for arm, group in by_arm.items():
+        n = len(group)
+
+        def mean_of(name: str, group: list[TrialRecord] = group, n: int = n) -> float:
+            return sum(r.usage.get(name, 0) for r in group) / n
+
+        image_tokens = [
+            r.usage.get("image_tokens") or r.usage.get("estimated_image_tokens", 0) for r in group
+        ]
+        latencies = [s for r in group for s in r.decide_seconds]
+        calls = [s for r in group for s in r.call_latencies]
+        rows.append(
+            CostRow(
+                arm=arm,
+                episodes=n,
+                decisions=len(latencies),
+                prompt_tokens=mean_of("prompt_tokens"),
+                completion_tokens=mean_of("completion_tokens"),
+                cached_tokens=mean_of("cached_tokens"),
+                images_sent=mean_of("images_sent"),
+                image_tokens=sum(image_tokens) / n,
+                latency_mean_s=statistics.fmean(latencies) if latencies else 0.0,
+                latency_p50_s=percentile(latencies, 50),
+                latency_p95_s=percentile(latencies, 95),
+                call_latency_mean_s=statistics.fmean(calls) if calls else 0.0,
+            )
+        )
+    return rows
+
+
+def cost_markdown(rows: list[CostRow]) -> list[str]:
+    lines = [
+        "| method | episodes | decisions | prompt tok/ep | completion tok/ep | cached tok/ep "
+        "| images/ep | image tok/ep | decision latency mean / p50 / p95 (s) | call latency (s) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r.arm.label} | {r.episodes} | {r.decisions} | {r.prompt_tokens:.0f} "
+            f"| {r.completion_tokens:.0f} | {r.cached_tokens:.0f} | {r.images_sent:.1f} "
+            f"| {r.image_tokens:.0f} | {r.latency_mean_s:.3f} / {r.latency_p50_s:.3f} / "
+            f"{r.latency_p95_s:.3f} | {r.call_latency_mean_s:.3f} |"
+        )
+    return lines

@@ -1,0 +1,196 @@
+"""What a sweep runs: courses × arms (method, model, history) × trials, and its manifest.
+
+A trial is named by a key that holds everything that makes it the same trial (course, method,
+model, history, trial number, seed, budget), so a sweep written into the same out folder again
+(resumed after Ctrl-C, or extended with more trials or methods) runs only the keys it has not
+finished. The manifest is `trials.jsonl` in the out folder: one line per started and per
+finished trial, appended and flushed as they happen, so a crash loses nothing it wrote.
+
+Seeds: trial i of every arm on a course uses `seed + i`, so methods and models are compared on
+the same course layouts, as the paper compares them on the same real courses.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+MANIFEST = "trials.jsonl"
+SPEC_FILE = "sweep.json"
+#: episode states after which a trial counts as done (stopped / interrupted are run again)
+DONE_STATES = frozenset({"succeeded", "timed_out", "failed"})
+
+
+class SweepError(ValueError):
+    """A sweep that cannot run as asked (unknown course or method, a VLM method without model)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Arm:
+    """One thing being compared: a method, with its model and history policy when it asks one."""
+
+    method: str
+    model: str | None = None
+    history: str | None = None
+
+    @property
+    def label(self) -> str:
+        """`vlm-pc`, `vlm-pc [gpt-4o]`, `vlm-pc [gpt-4o, last-5]` (model named without URL)."""
+        extras = [short_model(self.model)] if self.model else []
+        if self.history and self.history != "full":
+            extras.append(self.history)
+        return f"{self.method} [{', '.join(extras)}]" if extras else self.method
+
+
+def short_model(spec: str | None) -> str:
+    """`openai-compat:qwen@http://…` -> `qwen`; `openai:gpt-4o` -> `gpt-4o`."""
+    if not spec:
+        return ""
+    return spec.partition(":")[2].split("@http", 1)[0] or spec
+
+
+@dataclass(frozen=True, slots=True)
+class Trial:
+    course: str
+    arm: Arm
+    index: int
+    seed: int
+    budget_s: float
+
+    @property
+    def key(self) -> str:
+        a = self.arm
+        return (
+            f"{self.course}|{a.method}|{a.model or '-'}|{a.history or '-'}|"
+            f"{self.index}|{self.seed}|{self.budget_s:g}"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "key": self.key,
+            "course": self.course,
+            **asdict(self.arm),
+            "index": self.index,
+            "seed": self.seed,
+            "budget_s": self.budget_s,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Trial:
+        arm = Arm(data["method"], data.get("model"), data.get("history"))
+        return cls(data["course"], arm, int(data["index"]), int(data["seed"]), data["budget_s"])
+
+
+@dataclass(frozen=True, slots=True)
+class SweepSpec:
+    courses: tuple[str, ...]
+    methods: tuple[str, ...]
+    models: tuple[str, ...] = ()
+    histories: tuple[str, ...] = ("full",)
+    trials: int = 5
+    budget_s: float = 100.0
+    seed: int = 0
+
+    def arms(self, model_methods: set[str]) -> list[Arm]:
+        """Every arm: a method that asks a model once per model and history policy."""
+        arms: list[Arm] = []
+        for method in self.methods:
+            if method not in model_methods:
+                arms.append(Arm(method))
+                continue
+            if not self.models:
+                raise SweepError(f"method {method!r} asks a model: give --models")
+            arms += [Arm(method, m, h) for m in self.models for h in self.histories]
+        return arms
+
+    def plan(self, model_methods: set[str]) -> list[Trial]:
+        """All trials, interleaved so an interrupted sweep has a little of everything."""
+        arms = self.arms(model_methods)
+        return [
+            Trial(course, arm, i, self.seed + i, self.budget_s)
+            for i in range(self.trials)
+            for course in self.courses
+            for arm in arms
+        ]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
+@dataclass(slots=True)
+class TrialOutcome:
+    """What a worker reports for one trial (the database holds the full record)."""
+
+    key: str
+    episode_id: str | None
+    state: str
+    success: bool = False
+    skill_seconds: float = 0.0
+    wall_seconds: float = 0.0
+    steps: int = 0
+    reason: str | None = None
+    worker: str = ""
+
+    @property
+    def done(self) -> bool:
+        return self.episode_id is not None and self.state in DONE_STATES
+
+
+@dataclass(slots=True)
+class Manifest:
+    """The out folder's record of which episodes are this sweep's trials."""
+
+    folder: Path
+    finished: dict[str, dict[str, Any]] = field(default_factory=dict)
+    started: dict[str, str] = field(default_factory=dict)
+
+    @classmethod
+    def open(cls, folder: Path) -> Manifest:
+        folder.mkdir(parents=True, exist_ok=True)
+        manifest = cls(folder)
+        path = folder / MANIFEST
+        if path.is_file():
+            for line in path.read_text(encoding="utf-8").splitlines():
+                try:
+                    record = json.loads(line)
+                except json.JSONDecodeError:
+                    continue  # a line cut short by a crash
+                if record.get("event") == "finished" and record.get("state") in DONE_STATES:
+                    manifest.finished[record["key"]] = record
+                elif record.get("event") == "started" and record.get("episode_id"):
+                    manifest.started[record["key"]] = record["episode_id"]
+        return manifest
+
+    def write_spec(self, spec: SweepSpec, trials: list[Trial]) -> None:
+        data = {"spec": spec.to_dict(), "trials": [t.to_dict() for t in trials]}
+        target = self.folder / SPEC_FILE
+        partial = target.with_suffix(".part")
+        partial.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+        os.replace(partial, target)
+
+    def _append(self, record: dict[str, Any]) -> None:
+        with (self.folder / MANIFEST).open("a", encoding="utf-8") as out:
+            out.write(json.dumps(record) + "\n")
+            out.flush()
+            os.fsync(out.fileno())
+
+    def record_started(self, trial: Trial, episode_id: str) -> None:
+        self.started[trial.key] = episode_id
+        self._append({"event": "started", "key": trial.key, "episode_id": episode_id})
+
+    def record_finished(self, trial: Trial, outcome: TrialOutcome) -> None:
+        record = {"event": "finished", **trial.to_dict(), **asdict(outcome)}
+        if outcome.done:
+            self.finished[trial.key] = record
+        self._append(record)
+
+    def episode_ids(self, trials: list[Trial]) -> dict[str, str]:
+        """Trial key -> episode id for the finished trials among `trials`."""
+        return {t.key: self.finished[t.key]["episode_id"] for t in trials if t.key in self.finished}
+
+    def unfinished_started(self) -> dict[str, str]:
+        """Started trials with no finished record: episodes an interruption may have left open."""
+        return {k: e for k, e in self.started.items() if k not in self.finished}

@@ -1,0 +1,145 @@
+"""One process's share of a sweep: the service's episode manager without the HTTP part.
+
+A worker (a local process or a Ray task's process) opens one `TrialRuntime` and runs trials
+through `EpisodeManager.create` as `vlmpc run` does — same runner, same recorder, same database
+— headless (`realtime=False`). Unlike the service's start-up it does not mark open episodes
+interrupted: other workers' episodes are open in the same database at the same time.
+
+Cancelling `run()` (the sweep was interrupted) stops the robot and ends the episode as stopped,
+so a resumed sweep runs that trial again.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import socket
+import threading
+from collections.abc import Callable, Coroutine
+from types import TracebackType
+from typing import Any, Self, TypeVar
+
+from server.backends import default_backends
+from server.db.engine import make_engine, make_sessionmaker
+from server.db.frames import FrameStore
+from server.errors import ServiceError
+from server.eval.plan import Trial, TrialOutcome
+from server.events import EventBus
+from server.planners import default_planners
+from server.runner.manager import EpisodeManager
+from server.schemas import EpisodeCreate
+from server.settings import Settings
+
+INTERRUPTED_REASON = "sweep interrupted"
+T = TypeVar("T")
+
+
+def worker_name() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+class TrialRuntime:
+    """Engine, bus and manager for running sweep trials in this process (`async with`)."""
+
+    def __init__(self, settings: Settings) -> None:
+        self.settings = settings
+        self._engine = make_engine(settings.resolved_database_url)
+        sessions = make_sessionmaker(self._engine)
+        self.bus = EventBus(settings.runner.subscriber_queue)
+        self.manager = EpisodeManager(
+            settings,
+            sessions,
+            self.bus,
+            FrameStore(settings.data_dir),
+            default_backends(),
+            default_planners(),
+        )
+
+    async def __aenter__(self) -> Self:
+        return self
+
+    async def __aexit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        await self.manager.shutdown()
+        self.bus.close()
+        await self._engine.dispose()
+
+    async def run(
+        self, trial: Trial, on_started: Callable[[str], None] | None = None
+    ) -> TrialOutcome:
+        """Run one trial to its end; a request the service refuses becomes an error outcome."""
+        request = EpisodeCreate(
+            backend="sim",
+            course=trial.course,
+            method=trial.arm.method,
+            model=trial.arm.model,
+            history=trial.arm.history,
+            budget_s=trial.budget_s,
+            seed=trial.seed,
+            realtime=False,
+        )
+        try:
+            episode = await self.manager.create(request)
+        except ServiceError as exc:
+            return TrialOutcome(trial.key, None, "error", reason=exc.reason, worker=worker_name())
+        runner = self.manager.runner(episode.id)
+        if on_started is not None:
+            on_started(episode.id)
+        try:
+            await self.manager.wait(episode.id)
+        except asyncio.CancelledError:
+            if runner is not None:
+                await runner.stop(reason=INTERRUPTED_REASON)
+            raise
+        assert runner is not None
+        return TrialOutcome(
+            key=trial.key,
+            episode_id=episode.id,
+            state=runner.state.value,
+            success=runner.success,
+            skill_seconds=round(runner.skill_seconds, 3),
+            wall_seconds=round(runner.wall_seconds, 3),
+            steps=runner.step_count,
+            reason=runner.end_reason,
+            worker=worker_name(),
+        )
+
+
+class BlockingRuntime:
+    """A `TrialRuntime` on its own event loop thread, for callers that are not async (Ray).
+
+    The loop lives as long as the process (Ray keeps its worker processes), so the engine and
+    the imported simulator are paid for once per process, not once per trial.
+    """
+
+    _instance: BlockingRuntime | None = None
+    _lock = threading.Lock()
+
+    def __init__(self, settings: Settings) -> None:
+        self.loop = asyncio.new_event_loop()
+        self._thread = threading.Thread(
+            target=self.loop.run_forever, name="vlmpc-eval-loop", daemon=True
+        )
+        self._thread.start()
+        self.runtime = self._wait(self._open(settings))
+
+    @staticmethod
+    async def _open(settings: Settings) -> TrialRuntime:
+        return TrialRuntime(settings)
+
+    def _wait(self, coroutine: Coroutine[Any, Any, T]) -> T:
+        return asyncio.run_coroutine_threadsafe(coroutine, self.loop).result()
+
+    @classmethod
+    def shared(cls, settings: Settings) -> BlockingRuntime:
+        with cls._lock:
+            if cls._instance is None:
+                cls._instance = cls(settings)
+            return cls._instance
+
+    def run(self, trial: Trial) -> TrialOutcome:
+        return self._wait(self.runtime.run(trial))
