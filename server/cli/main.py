@@ -6,6 +6,7 @@ import typer
 
 from planner.skills import PRESETS, SkillTableError, load_skill_table
 from server.cli import db, go1, plan, run, serve, sim
+from server.cli import eval as evaluation
 from vlmpc_types import Magnitude, Skill
 
 app = typer.Typer(
@@ -22,6 +23,7 @@ app.command("run")(run.run)
 app.add_typer(db.db_app, name="db")
 app.add_typer(go1.go1_app, name="go1")
 sim.register(app)
+evaluation.register(app)
 
 
 @skills_app.command("show")

@@ -1,4 +1,5 @@
-"""Fixtures for the evaluation tests: settings in a tmp data folder, the scripted model server.
+"""Fixtures for the evaluation tests: settings in a tmp data folder, the scripted model server,
+and one small vlm-pc sweep against it that several tests read.
 
 The scripted OpenAI-compatible server is the planner tests' (`tests/planner/fake_vlm.py`),
 started once for this package; each test gets it with an empty script.
@@ -6,13 +7,24 @@ started once for this package; each test gets it with an empty script.
 
 from __future__ import annotations
 
+import io
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
+from rich.console import Console
 
+from server.eval.plan import SweepSpec
+from server.eval.sweep import SweepResult, run_sweep
 from server.settings import Settings
 from tests.planner.fake_vlm import FakeVlmServer
+
+REPLY = "The corridor ahead is clear, keep going.\n\nyes Walk Small"
+BUDGET = 12.0  # four Walk Small (3 s each)
+STEPS = 4
+#: the sweep's result, its settings and the bodies of the requests the model server got
+VlmSweep = tuple[SweepResult, Settings, list[dict[str, Any]]]
 
 
 def make_settings(data_dir: Path) -> Settings:
@@ -23,6 +35,29 @@ def make_settings(data_dir: Path) -> Settings:
 def eval_vlm_server() -> Iterator[FakeVlmServer]:
     with FakeVlmServer() as server:
         yield server
+
+
+@pytest.fixture(scope="session")
+def vlm_sweep(
+    eval_vlm_server: FakeVlmServer, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[VlmSweep]:
+    server = eval_vlm_server
+    server.reset()
+    server.push(*[REPLY] * (STEPS + 4))
+    root = tmp_path_factory.mktemp("vlm")
+    settings = make_settings(root / "data")
+    spec = SweepSpec(
+        courses=("indoor-2",),
+        methods=("vlm-pc",),
+        models=(server.spec("scripted-vl"),),
+        trials=1,
+        budget_s=BUDGET,
+        seed=5,
+    )
+    result = run_sweep(settings, spec, root / "out", workers=1, console=Console(file=io.StringIO()))
+    bodies = [r.body for r in server.requests]
+    server.reset()
+    yield result, settings, bodies
 
 
 @pytest.fixture
