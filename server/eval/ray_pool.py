@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import shutil
+import tempfile
 from collections import deque
 from collections.abc import Iterable
 from pathlib import Path
@@ -35,24 +37,26 @@ def run_trial(settings: Settings, trial: Trial) -> TrialOutcome:
 
 
 class RayPool:
-    def __init__(
-        self, settings: Settings, address: str, workers: int, temp_dir: Path | None = None
-    ) -> None:
+    def __init__(self, settings: Settings, address: str, workers: int) -> None:
         self.settings = settings
         self.address = address
         self.workers = workers
-        self.temp_dir = temp_dir
+        self._temp_dir: Path | None = None
 
     def _init(self, ray: Any) -> bool:
         """Connect to (or start) Ray; True when this call started it and must shut it down."""
         if ray.is_initialized():
             return False
         if self.address == "local":
-            options: dict[str, Any] = {"num_cpus": self.workers, "include_dashboard": False}
-            if self.temp_dir is not None:
-                self.temp_dir.mkdir(parents=True, exist_ok=True)
-                options["_temp_dir"] = str(self.temp_dir.resolve())
-            ray.init(log_to_driver=False, **options)
+            # Ray's session folder holds Unix sockets, whose paths must stay short: /tmp, not
+            # somewhere under the out folder.
+            self._temp_dir = Path(tempfile.mkdtemp(prefix="vlmpc-ray-"))
+            ray.init(
+                num_cpus=self.workers,
+                include_dashboard=False,
+                log_to_driver=False,
+                _temp_dir=str(self._temp_dir),
+            )
         else:
             ray.init(address=self.address, log_to_driver=False)
         return True
@@ -95,6 +99,9 @@ class RayPool:
         finally:
             if started_here:
                 ray.shutdown()
+            if self._temp_dir is not None:
+                shutil.rmtree(self._temp_dir, ignore_errors=True)
+                self._temp_dir = None
 
     @staticmethod
     def _result(ray: Any, ref: Any, trial: Trial) -> TrialOutcome:

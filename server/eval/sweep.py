@@ -138,9 +138,7 @@ def run_sweep(
     done = asyncio.run(prepare(settings, trials, manifest))
     todo = [t for t in trials if t.key not in done]
     pool: LocalPool | RayPool = (
-        RayPool(settings, ray_address, workers, out / ".ray")
-        if ray_address
-        else LocalPool(settings, workers)
+        RayPool(settings, ray_address, workers) if ray_address else LocalPool(settings, workers)
     )
     succeeded = sum(1 for k in done if manifest.finished[k].get("success"))
     with SweepProgress(manifest, len(trials), len(done), succeeded, console) as progress:
