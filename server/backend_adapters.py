@@ -61,13 +61,36 @@ def build_sim(spec: BackendSpec) -> Robot:
     return robot
 
 
+def _camera(spec: BackendSpec, backend: str) -> Any:
+    """The head camera the settings name (None: the robot reports that it has no camera)."""
+    cam = spec.settings.camera
+    if backend == "emulator":
+        return _load("robot_driver.cameras.opencv", backend).OpenCVCamera(cam.emulator_url)
+    if cam.kind == "none":
+        return None
+    if cam.kind == "opencv":
+        source: int | str = cam.source or "0"
+        if isinstance(source, str) and source.isdigit():
+            source = int(source)
+        return _load("robot_driver.cameras.opencv", backend).OpenCVCamera(source)
+    if cam.kind == "folder":
+        if not cam.source:
+            raise BadRequestError("camera kind folder needs VLMPC_CAMERA__SOURCE", field="backend")
+        return _load("robot_driver.cameras.replay", backend).FolderCamera(cam.source)
+    return _load("robot_driver.cameras.realsense", backend).RealSenseCamera(serial=cam.source)
+
+
 def build_go1(spec: BackendSpec) -> Robot:
-    go1 = _load("robot_driver.go1", "go1")
-    robot: Robot = go1.Go1Robot()
+    go1 = _load("robot_driver.go1.robot", "go1")
+    robot: Robot = go1.Go1Robot(spec.settings.go1, camera=_camera(spec, "go1"))
     return robot
 
 
 def build_emulator(spec: BackendSpec) -> Robot:
-    go1 = _load("robot_driver.go1", "emulator")
-    robot: Robot = go1.Go1Robot()
+    """The real Go1 driver and an OpenCV camera against `vlmpc go1 emulate` on loopback."""
+    go1 = _load("robot_driver.go1.robot", "emulator")
+    settings = spec.settings.go1.model_copy(
+        update={"robot_host": spec.settings.go1.robot_host or "127.0.0.1", "local_port": 0}
+    )
+    robot: Robot = go1.Go1Robot(settings, camera=_camera(spec, "emulator"), name="emulator")
     return robot

@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 from functools import lru_cache
 from pathlib import Path
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, SecretStr
 from pydantic_settings import (
@@ -125,6 +126,23 @@ class ModelSettings(BaseModel):
     )
 
 
+class CameraSettings(BaseModel):
+    """The head camera of the go1 and emulator backends."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    kind: Literal["realsense", "opencv", "folder", "none"] = Field(
+        default="realsense", description="realsense (D435), opencv (device/URL), folder replay."
+    )
+    source: str | None = Field(
+        default=None, description="opencv: device index or URL; folder: path; realsense: serial."
+    )
+    emulator_url: str = Field(
+        default="http://127.0.0.1:8090/stream.mjpg",
+        description="The emulator backend's camera (the MJPEG stream `vlmpc go1 emulate` serves).",
+    )
+
+
 class Settings(BaseSettings):
     """All settings of the service."""
 
@@ -151,6 +169,7 @@ class Settings(BaseSettings):
     defaults: DefaultSettings = DefaultSettings()
     models: ModelSettings = ModelSettings()
     go1: Go1Settings = Go1Settings()
+    camera: CameraSettings = CameraSettings()
 
     @classmethod
     def settings_customise_sources(

@@ -42,6 +42,9 @@ NOT_FOUND: dict[int | str, dict[str, Any]] = {
 CONFLICT: dict[int | str, dict[str, Any]] = {
     409: {"model": ErrorBody, "description": "Robot busy, or not in a state that allows it."}
 }
+BAD_BODY: dict[int | str, dict[str, Any]] = {
+    400: {"model": ErrorBody, "description": "The body is not JSON."}
+}
 CONTROL = {**AUTH, **NOT_FOUND, **CONFLICT}
 
 
@@ -74,7 +77,7 @@ async def load_detail(svc: Services, episode_id: str) -> dict[str, Any]:
     status_code=201,
     response_model=EpisodeOut,
     dependencies=[Depends(require_token)],
-    responses={**AUTH, **CONFLICT},
+    responses={**AUTH, **CONFLICT, **BAD_BODY},
     summary="Create and start an episode",
 )
 async def create_episode(body: EpisodeCreate, svc: Svc) -> JSONResponse:
@@ -191,7 +194,7 @@ async def succeed_episode(episode_id: EpisodeId, svc: Svc) -> dict[str, Any]:
     "/{episode_id}/override",
     response_model=EpisodeOut,
     dependencies=[Depends(require_token)],
-    responses=CONTROL,
+    responses={**CONTROL, **BAD_BODY},
     summary="Turn override mode on or off (operator approves each skill)",
 )
 async def toggle_override(episode_id: EpisodeId, body: OverrideToggle, svc: Svc) -> dict[str, Any]:
@@ -203,7 +206,7 @@ async def toggle_override(episode_id: EpisodeId, body: OverrideToggle, svc: Svc)
     "/{episode_id}/decision",
     response_model=EpisodeOut,
     dependencies=[Depends(require_token)],
-    responses=CONTROL,
+    responses={**CONTROL, **BAD_BODY},
     summary="Override mode: approve, replace or skip the proposed skill",
 )
 async def decide(episode_id: EpisodeId, body: OperatorDecision, svc: Svc) -> dict[str, Any]:

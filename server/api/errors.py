@@ -9,15 +9,19 @@ handles one 422 format.
 from __future__ import annotations
 
 import logging
+import re
 
 from fastapi import FastAPI, Request
-from fastapi.responses import JSONResponse
+from fastapi.exception_handlers import http_exception_handler
+from fastapi.responses import JSONResponse, Response
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from planner.errors import ModelSpecError, PlannerError, PromptError
 from robot_driver.errors import RobotError
 from server.errors import AuthError, BadRequestError, ServiceError
 
 log = logging.getLogger(__name__)
+HTTP_METHODS = frozenset({"get", "put", "post", "delete", "patch", "head", "options"})
 
 
 def status_and_reason(exc: Exception) -> tuple[int, str]:
@@ -51,12 +55,32 @@ def error_response(exc: Exception) -> JSONResponse:
     return JSONResponse(body, status_code=status, headers=headers)
 
 
+def allowed_methods(app: FastAPI, path: str) -> list[str]:
+    """Every method the API documents at `path` (Starlette lists only the first route's)."""
+    methods: set[str] = set()
+    for template, operations in app.openapi().get("paths", {}).items():
+        pattern = "^" + re.sub(r"\\\{[^/]+?\\\}", "[^/]+", re.escape(template)) + "$"
+        if re.match(pattern, path):
+            methods |= {m.upper() for m in operations if m in HTTP_METHODS}
+    return sorted(methods)
+
+
 def install(app: FastAPI) -> None:
     async def handle(_request: Request, exc: Exception) -> JSONResponse:
         status, _ = status_and_reason(exc)
         if status >= 500:
             log.error("request failed: %s", exc, exc_info=exc)
         return error_response(exc)
+
+    async def http_error(request: Request, exc: Exception) -> Response:
+        response = await http_exception_handler(request, exc)  # type: ignore[arg-type]
+        if response.status_code == 405:
+            methods = allowed_methods(app, request.url.path)
+            if methods:
+                response.headers["Allow"] = ", ".join(methods)
+        return response
+
+    app.add_exception_handler(StarletteHTTPException, http_error)
 
     for kind in (ServiceError, PlannerError, RobotError):
         app.add_exception_handler(kind, handle)

@@ -60,7 +60,13 @@ async def index(request: Request) -> HTMLResponse:
 
 
 def mount(app: FastAPI, folder: Path | None) -> None:
-    """Serve the rest of web/ (scripts, styles) at / when the folder exists."""
+    """Serve each folder of web/ (css/, js/, …) under its own path.
+
+    Not one mount at `/`: that would answer every unknown path and method of the API too.
+    """
     target = folder if folder is not None else DEFAULT_WEB_DIR
-    if target.is_dir():
-        app.mount("/", StaticFiles(directory=target), name="web")
+    if not target.is_dir():
+        return
+    for child in sorted(target.iterdir()):
+        if child.is_dir() and not child.name.startswith((".", "_")) and child.name != "api":
+            app.mount(f"/{child.name}", StaticFiles(directory=child), name=f"web-{child.name}")

@@ -4,10 +4,6 @@ step that was committed is still there (the real CLI process, real SQLite in a t
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -15,56 +11,10 @@ import httpx
 import pytest
 from websockets.sync.client import connect
 
-from tests.server.harness import TOKEN, free_socket
+from tests.server.harness import TOKEN
+from tests.server.serve_process import ServeProcess
 
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
-
-
-class ServeProcess:
-    def __init__(self, data_dir: Path) -> None:
-        sock = free_socket()
-        self.port = sock.getsockname()[1]
-        sock.close()
-        env = {**os.environ, "VLMPC_TOKEN": TOKEN, "VLMPC_RUNNER__LIVE_FPS": "0"}
-        self.process = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "server.cli.main",
-                "serve",
-                "--port",
-                str(self.port),
-                "--data-dir",
-                str(data_dir),
-            ],
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
-        self.url = f"http://127.0.0.1:{self.port}"
-        self.banner = self._wait_ready()
-
-    def _wait_ready(self) -> list[str]:
-        """Read the output until uvicorn says it listens (bounded by the test timeout)."""
-        assert self.process.stdout is not None
-        lines = []
-        for line in self.process.stdout:
-            lines.append(line)
-            if "Uvicorn running on" in line:
-                return lines
-        raise AssertionError("serve exited early:\n" + "".join(lines))
-
-    def kill(self) -> None:
-        self.process.send_signal(signal.SIGKILL)
-        self.process.wait(10)
-
-    def terminate(self) -> None:
-        if self.process.poll() is None:
-            self.process.terminate()
-            self.process.wait(20)
-        if self.process.stdout is not None:
-            self.process.stdout.close()
 
 
 @pytest.fixture
