@@ -119,7 +119,10 @@ class Camera(abc.ABC):
         return self.latest_nowait(max_age)
 
     async def next_frame(self, within: float = FIRST_FRAME_TIMEOUT) -> Frame:
-        """The first frame newer than the current one (CameraError on loss or timeout)."""
+        """The first frame newer than the current one (CameraError on loss or timeout).
+
+        A frame that arrived before the loss is still returned; the next call raises.
+        """
         seq = -1 if self._frame is None else self._frame.seq
         deadline = time.monotonic() + within
         while self._frame is None or self._frame.seq == seq:
@@ -143,8 +146,8 @@ class Camera(abc.ABC):
             await asyncio.wait_for(event.wait(), max(within, 0.0))
         except TimeoutError as exc:
             raise CameraError(f"{self.name}: no frame within {within:.2f} s") from exc
-        if self._error is not None:
-            raise self._error
+        # An error that came with (or right after) a new frame is raised by the caller once
+        # that frame is handed out: `next_frame` delivers every frame that arrived before loss.
 
     def _publish(
         self,

@@ -19,6 +19,10 @@ WIFI_HOST = "192.168.12.1"
 HIGH_LEVEL_PORT = 8082
 #: Local port of Unitree's examples and the paper's code; 0 picks a free one.
 DEFAULT_LOCAL_PORT = 8080
+#: The course emulator's head camera stream (TCP; unrelated to the UDP ports above).
+EMULATOR_CAMERA_PORT = 8090
+#: Its head image size: the sim's default (a D435 gives 640x480, at about 4x the render cost).
+EMULATOR_HEAD_SIZE = (320, 240)
 
 
 class Network(enum.StrEnum):

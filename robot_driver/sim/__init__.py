@@ -35,6 +35,14 @@ from robot_driver.sim.course import (  # noqa: E402 - after the rendering defaul
     course_names,
     load_course,
 )
-from robot_driver.sim.robot import LiveFrame, SimRobot  # noqa: E402
+from robot_driver.sim.robot import LiveFrame, Motion, SimRobot  # noqa: E402
 
-__all__ = ["Course", "CourseError", "LiveFrame", "SimRobot", "course_names", "load_course"]
+__all__ = [
+    "Course",
+    "CourseError",
+    "LiveFrame",
+    "Motion",
+    "SimRobot",
+    "course_names",
+    "load_course",
+]

@@ -27,8 +27,17 @@ from robot_driver.robot import Robot, RobotState
 from robot_driver.sim import robot_model as rm
 from robot_driver.sim.course import Course, load_course
 from robot_driver.sim.physics import SimWorld, Velocity
-from robot_driver.sim.render import RGB, SimRenderer, View
-from vlmpc_types import ExecutionResult, Observation, Pose, SkillCommand
+from robot_driver.sim.render import RGB, Depth, SimRenderer, View
+from vlmpc_types import (
+    CameraIntrinsics,
+    ExecutionResult,
+    Gait,
+    Magnitude,
+    Observation,
+    Pose,
+    Skill,
+    SkillCommand,
+)
 
 log = logging.getLogger(__name__)
 T = TypeVar("T")
@@ -47,6 +56,19 @@ class LiveFrame:
     view: str
     sim_time: float
     pose: Pose
+
+
+@dataclass(frozen=True, slots=True)
+class Motion:
+    """What one `move` did: the pose after it, the sim seconds run, the body over its support."""
+
+    pose: Pose
+    seconds: float
+    sim_time: float
+    #: Trunk centre above the surface it stands on (`robot_model.DEFAULT_HEIGHT` when walking).
+    height: float
+    posture: str
+    contacts: frozenset[str]
 
 
 class SimRobot(Robot):
@@ -116,7 +138,8 @@ class SimRobot(Robot):
         if self._executor is None:
             return
         self._stop.set()
-        renderer = self._renderer
+        # From here renders fail (NotConnectedError) instead of opening a GL context anew.
+        renderer, self._renderer = self._renderer, None
         if renderer is not None:
             await self._call(renderer.close)
         self._executor.shutdown(wait=True)
@@ -222,6 +245,46 @@ class SimRobot(Robot):
             )
         return report, frame
 
+    async def move(
+        self,
+        seconds: float,
+        vx: float = 0.0,
+        vy: float = 0.0,
+        yaw_speed: float = 0.0,
+        *,
+        gait: Gait = Gait.TROT,
+        body_height: float = 0.0,
+    ) -> Motion:
+        """Hold a body-frame velocity command with a gait and body height for `seconds`.
+
+        The per-tick seam for stand-ins that stream commands instead of whole skills (the Go1
+        emulator): whole control ticks of sim time on the worker thread, the limits and
+        postures of `execute`, no goal stop, not counted as a skill. Keep `seconds` to a few
+        ticks: other calls on the worker (renders) wait while it runs.
+        """
+        self._require()
+        command = SkillCommand(
+            Skill.WALK, Magnitude.SMALL, vx, vy, yaw_speed, gait, body_height, 0.0
+        )
+        applied, posture, _ = self.clamp(command)
+        velocity = Velocity(applied.vx, applied.vy, applied.yaw_speed)
+        self._moving = not velocity.zero
+        return await self._call(self._move, seconds, velocity, posture)
+
+    def _move(self, seconds: float, velocity: Velocity, posture: rm.Posture) -> Motion:
+        world, _ = self._require()
+        world.posture, world.command = posture, velocity
+        report = world.run(seconds, None, stop_at_goal=False)
+        pose = world.pose()
+        return Motion(
+            pose=pose,
+            seconds=report.seconds,
+            sim_time=world.time,
+            height=pose.z - world.support,
+            posture=posture.name,
+            contacts=frozenset(report.contacts),
+        )
+
     async def stop(self) -> None:
         """Stop now and stand still; safe before connect and after close."""
         self._stop.set()
@@ -255,6 +318,11 @@ class SimRobot(Robot):
                 "goal_reached": world.goal_distance() <= self.course.success_radius,
             },
         )
+
+    async def head(self, depth: bool = True) -> tuple[RGB, Depth | None, CameraIntrinsics]:
+        """The head camera's RGB, depth (if asked) and intrinsics now (for camera streams)."""
+        _, renderer = self._require()
+        return await self._call(renderer.head, depth)
 
     async def render(self, view: View) -> RGB:
         """A chase, overhead or head picture on demand (for dashboards and tools)."""

@@ -5,12 +5,23 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+from typing import TYPE_CHECKING
 
 import typer
 
+from robot_driver.cameras.sim import DEFAULT_FPS
 from robot_driver.go1.crc import CrcVariant
 from robot_driver.go1.emulator import FaultInjection, Go1Emulator
-from robot_driver.go1.settings import HIGH_LEVEL_PORT, Go1Settings, Network
+from robot_driver.go1.settings import (
+    EMULATOR_CAMERA_PORT,
+    EMULATOR_HEAD_SIZE,
+    HIGH_LEVEL_PORT,
+    Go1Settings,
+    Network,
+)
+
+if TYPE_CHECKING:
+    from robot_driver.go1.course_emulator import CourseEmulator
 
 go1_app = typer.Typer(help="Unitree Go1: the emulator, and link checks.", no_args_is_help=True)
 
@@ -18,25 +29,38 @@ go1_app = typer.Typer(help="Unitree Go1: the emulator, and link checks.", no_arg
 REPORT_PERIOD = 1.0
 
 
-async def _emulate(emulator: Go1Emulator, quiet: bool) -> None:
-    async with emulator:
+def _report(emulator: Go1Emulator, course: CourseEmulator | None) -> str:
+    b = emulator.body
+    peer = "no peer yet" if emulator.peer is None else f"peer {emulator.peer[0]}:{emulator.peer[1]}"
+    line = (
+        f"{peer}  mode {b.mode} gait {b.gait_type}  x {b.x:+.2f} y {b.y:+.2f} "
+        f"yaw {b.yaw:+.2f}  v {b.vx:+.2f} {b.vy:+.2f} {b.yaw_rate:+.2f}  "
+        f"height {b.body_height:.2f}"
+    )
+    if course is not None and course.motion.world_pose is not None:
+        p = course.motion.world_pose
+        line += f"  course x {p.x:+.2f} y {p.y:+.2f} yaw {p.yaw:+.2f}"
+        if course.motion.contacts:
+            line += "  touching " + ", ".join(sorted(course.motion.contacts))
+    return line
+
+
+async def _emulate(
+    emulator: Go1Emulator, quiet: bool, course: CourseEmulator | None = None
+) -> None:
+    async with contextlib.AsyncExitStack() as stack:
+        await stack.enter_async_context(course if course is not None else emulator)
         host, port = emulator.address
-        typer.echo(f"Go1 emulator on udp://{host}:{port} ({emulator.rate_hz:g} Hz); Ctrl-C stops")
+        where = "" if course is None else f" in course {course.sim.course.name}"
+        typer.echo(
+            f"Go1 emulator on udp://{host}:{port} ({emulator.rate_hz:g} Hz){where}; Ctrl-C stops"
+        )
+        if course is not None:
+            typer.echo(f"head camera (MJPEG) at {course.camera_url}")
         while True:
             await asyncio.sleep(REPORT_PERIOD)
-            if quiet:
-                continue
-            b = emulator.body
-            peer = (
-                "no peer yet"
-                if emulator.peer is None
-                else f"peer {emulator.peer[0]}:{emulator.peer[1]}"
-            )
-            typer.echo(
-                f"{peer}  mode {b.mode} gait {b.gait_type}  x {b.x:+.2f} y {b.y:+.2f} "
-                f"yaw {b.yaw:+.2f}  v {b.vx:+.2f} {b.vy:+.2f} {b.yaw_rate:+.2f}  "
-                f"height {b.body_height:.2f}"
-            )
+            if not quiet:
+                typer.echo(_report(emulator, course))
 
 
 @go1_app.command("emulate")
@@ -47,20 +71,49 @@ def emulate(
     crc: CrcVariant = typer.Option(CrcVariant.SCRAMBLED, help="CRC variant of HighState"),
     drop: float = typer.Option(0.0, min=0.0, max=1.0, help="fraction of states dropped"),
     corrupt: float = typer.Option(0.0, min=0.0, max=1.0, help="fraction of states corrupted"),
-    seed: int = typer.Option(0, help="seed of the fault injection"),
+    seed: int = typer.Option(0, help="seed of the fault injection and the course layout"),
+    course: str | None = typer.Option(
+        None, help="a sim course (indoor-1 ... outdoor-3): obstacles stop the robot"
+    ),
+    camera_port: int = typer.Option(EMULATOR_CAMERA_PORT, help="with --course: MJPEG HTTP port"),
+    fps: float = typer.Option(DEFAULT_FPS, min=0.1, help="with --course: head camera frames/s"),
+    width: int = typer.Option(
+        EMULATOR_HEAD_SIZE[0], min=16, help="with --course: head image width"
+    ),
+    height: int = typer.Option(
+        EMULATOR_HEAD_SIZE[1], min=16, help="with --course: head image height"
+    ),
     quiet: bool = typer.Option(False, help="do not print the pose every second"),
 ) -> None:
-    """Run a kinematic Go1 stand-in that speaks the high-level UDP protocol."""
+    """Run a Go1 stand-in that speaks the high-level UDP protocol (kinematic, or in a course)."""
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
-    emulator = Go1Emulator(
-        host=host,
-        port=port,
-        rate_hz=rate,
-        crc_variant=crc,
-        faults=FaultInjection(drop_rate=drop, corrupt_rate=corrupt, seed=seed),
-    )
+    faults = FaultInjection(drop_rate=drop, corrupt_rate=corrupt, seed=seed)
+    course_emulator: CourseEmulator | None = None
+    if course is None:
+        emulator = Go1Emulator(host=host, port=port, rate_hz=rate, crc_variant=crc, faults=faults)
+    else:
+        from robot_driver.go1.course_emulator import CourseEmulator
+        from robot_driver.sim import CourseError
+
+        try:
+            course_emulator = CourseEmulator(
+                course,
+                seed,
+                host=host,
+                port=port,
+                camera_port=camera_port,
+                rate_hz=rate,
+                fps=fps,
+                head_size=(width, height),
+                crc_variant=crc,
+                faults=faults,
+            )
+        except CourseError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(2) from exc
+        emulator = course_emulator.emulator
     with contextlib.suppress(KeyboardInterrupt):
-        asyncio.run(_emulate(emulator, quiet))
+        asyncio.run(_emulate(emulator, quiet, course_emulator))
 
 
 async def _status(settings: Go1Settings, seconds: float) -> None:
