@@ -16,6 +16,7 @@ import asyncio
 import contextlib
 import logging
 import multiprocessing as mp
+import os
 import signal
 from collections import deque
 from collections.abc import Iterable
@@ -23,6 +24,8 @@ from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from typing import Any, Protocol
+
+import cv2
 
 from server.eval.plan import SweepError, Trial, TrialOutcome
 from server.eval.runtime import INTERRUPTED_REASON, TrialRuntime, worker_name
@@ -50,6 +53,11 @@ class SweepObserver(Protocol):
 # ------------------------------------------------------------------------------ worker side
 def _worker_main(settings: Settings, conn: Connection) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # One episode per worker, one worker per core: Mesa's software rasterizer (llvmpipe) and
+    # OpenCV would otherwise each start a thread per CPU in every worker, and N workers fight
+    # over the same cores. Set before the first GL context exists; a user's choice wins.
+    os.environ.setdefault("LP_NUM_THREADS", "1")
+    cv2.setNumThreads(1)
     logging.basicConfig(level=logging.WARNING)
     asyncio.run(_serve(settings, conn))
 
