@@ -3,7 +3,7 @@
 Tokens come from the usage each step recorded (the provider's own counts: prompt, completion,
 cached; image tokens where the provider reports them, else the client's estimate; images sent).
 Latency is per decision (the planner's whole decide, re-asks included) and per model call.
-Methods that ask no model appear with zeros, so a report shows what the baselines cost too.
+Methods that ask no model appear with zero tokens and their own decision time.
 """
 
 from __future__ import annotations

@@ -154,7 +154,7 @@ def _record(trial: Trial, episode: Episode, latencies: list[float]) -> TrialReco
     for step in episode.steps:
         for name, value in usage_of(step).items():
             usage[name] += value
-        if (step.usage or {}).get("calls"):
+        if step.raw_reply or step.proposed_skill or step.error:  # the planner decided here
             decide.append(step.decide_seconds)
         path.append(
             StepPoint(
@@ -179,7 +179,7 @@ def _record(trial: Trial, episode: Episode, latencies: list[float]) -> TrialReco
         end_reason=episode.end_reason,
         usage=usage,
         decide_seconds=decide,
-        call_latencies=latencies,
+        call_latencies=latencies if episode.model else [],
         path=path,
     )
 

@@ -84,6 +84,9 @@ def test_json_and_csv_hold_the_table(sweep: tuple[SweepResult, Settings, str]) -
     assert (random_indoor["paper_success_pct"], random_indoor["paper_median_s"]) == (0, 100)
     offline = next(r for r in data["rows"] if r["method"] == "offline")
     assert offline["paper_avg_s"] is None
+    for cost in data["cost"]:  # no model, no tokens; still one decision per step
+        steps = sum(t["steps"] for t in data["trials"] if t["method"] == cost["method"])
+        assert cost["decisions"] == steps and cost["prompt_tokens_per_episode"] == 0
     with (result.out / "results.csv").open(encoding="utf-8") as handle:
         rows = list(csv.DictReader(handle))
     assert [(r["course"], r["method"]) for r in rows] == [
