@@ -12,6 +12,7 @@ import copy
 import math
 from dataclasses import dataclass, field
 
+from planner.offline.localmap import LocalMap
 from planner.offline.progress import FORWARD_SKILLS, StepOutcome
 from vlmpc_types import Magnitude, Pose, Skill
 
@@ -64,6 +65,7 @@ class Memory:
     goal_step: int = -1
     crawl_entry: tuple[float, float] | None = None
     last_outcome: StepOutcome | None = None
+    local_map: LocalMap | None = None
 
     def copy(self) -> Memory:
         return copy.deepcopy(self)
@@ -90,10 +92,12 @@ class Memory:
         cut = max(-max_cut, min(max_cut, math.atan2(-self.lateral, pursuit)))
         return wrap((self.start_yaw or 0.0) + cut - self.yaw)
 
-    def saw_goal(self, bearing: float, distance: float | None) -> None:
+    def saw_goal(self, bearing: float, distance: float | None, camera: float = 0.0) -> None:
+        """Place the toy seen at `bearing`, `distance` from a camera `camera` ahead of the pose."""
         reach = distance if distance is not None else 2.0
         yaw = self.yaw + bearing
-        self.goal_xy = (self.x + reach * math.cos(yaw), self.y + reach * math.sin(yaw))
+        cx, cy = self.x + camera * math.cos(self.yaw), self.y + camera * math.sin(self.yaw)
+        self.goal_xy = (cx + reach * math.cos(yaw), cy + reach * math.sin(yaw))
         self.goal_step = self.step
 
     @property

@@ -80,6 +80,25 @@ class GoalSighting:
     share: float
 
 
+class CellKind(enum.IntEnum):
+    """What a top-down cell holds, ordered by how much it limits the body (local map labels)."""
+
+    UNKNOWN = 0
+    FREE = 1
+    CLIMB = 2
+    CRAWL = 3
+    BLOCKED = 4
+
+
+@dataclass(frozen=True, slots=True)
+class CellLabels:
+    """The labelled grid cells of one frame, robot frame (metres from the camera: forward, left)."""
+
+    forward: FloatArray
+    left: FloatArray
+    kind: npt.NDArray[np.uint8]
+
+
 @dataclass(frozen=True, slots=True)
 class Scene:
     """The judgement of one frame."""
@@ -88,6 +107,7 @@ class Scene:
     goal: GoalSighting | None
     has_depth: bool
     obscured: bool
+    cells: CellLabels | None = None
 
     @property
     def ahead(self) -> PathReport:
@@ -221,7 +241,32 @@ class Perception:
             self._sweep(float(h), corridor, grid)
             for h, corridor in zip(self.headings, self._corridors, strict=True)
         )
-        return Scene(paths=paths, goal=goal, has_depth=True, obscured=obscured)
+        floor = np.bincount(flat[np.abs(up) <= s.ground_tolerance], minlength=cells) > 0
+        labels = self._label_cells(grid, floor)
+        return Scene(paths=paths, goal=goal, has_depth=True, obscured=obscured, cells=labels)
+
+    def _label_cells(self, grid: _Grid, floor: npt.NDArray[np.bool_]) -> CellLabels:
+        """Per cell: bare floor or a flat surface (a ramp, a step's top) is free; a face no
+        taller than a climbable step is climbable; a face or underside high enough to crawl
+        under is crawlable; any other face blocks. Cells with neither are left unknown."""
+        s = self.settings
+        kind = np.zeros(grid.seen.shape, dtype=np.uint8)
+        kind[floor] = CellKind.FREE
+        occ = grid.occupied
+        spread = grid.top - grid.bottom
+        surface = occ & (spread <= _RAMP_SPREAD)
+        kind[surface] = CellKind.FREE
+        kind[surface & (grid.bottom >= s.crawl_clearance)] = CellKind.CRAWL
+        face = occ & ~surface
+        kind[face] = CellKind.BLOCKED
+        kind[face & (grid.top <= s.climbable_height)] = CellKind.CLIMB
+        kind[face & (grid.bottom >= s.crawl_clearance)] = CellKind.CRAWL
+        picked = np.flatnonzero(kind)
+        ix, iy = np.divmod(picked, self._ny)
+        forward = ((ix + 0.5) * s.cell_size).astype(np.float32)
+        left = ((iy - self._half_ny + 0.5) * s.cell_size).astype(np.float32)
+        keep = forward <= s.map_range
+        return CellLabels(forward[keep], left[keep], kind[picked][keep])
 
     def _sweep(self, heading: float, corridor: _Corridor, grid: _Grid) -> PathReport:
         """Walk the corridor outward bin by bin, following the ground up and down gentle slopes

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 from planner.base import Decision, Planner
 from planner.offline.memory import Memory
+from planner.offline.navigate import update_map
 from planner.offline.perception import Perception
 from planner.offline.progress import TURN_SKILLS, ProgressTracker
 from planner.offline.reply import compose
@@ -82,7 +83,9 @@ class OfflinePlanner(Planner):
         memory.update(observation.pose, outcome, self._nominal(memory))
         scene = self._perception.judge(observation.rgb, observation.depth, observation.intrinsics)
         if scene.goal is not None:
-            memory.saw_goal(scene.goal.bearing, scene.goal.distance)
+            memory.saw_goal(scene.goal.bearing, scene.goal.distance, self.settings.camera_forward)
+        if self.settings.use_local_map and scene.cells is not None:
+            update_map(memory, scene.cells, outcome, self.settings)
         choice = self._strategy.choose(scene, memory)
         text = compose(choice, outcome, scene, memory)
         if choice.crawl_needed is not None and memory.crawled < 0.05:

@@ -142,6 +142,62 @@ class OfflineSettings(BaseModel):
         description="Failures remembered within this distance count as the same place.",
     )
 
+    # --- the local map (odometry frame) ------------------------------------------------------
+    use_local_map: bool = Field(
+        default=True,
+        description="Plan on a map accumulated from past depth frames and odometry (else judge "
+        "each frame alone, the corridor rules).",
+    )
+    camera_forward: float = Field(
+        default=0.265, description="Camera ahead of the body centre the pose refers to (Go1 head)."
+    )
+    map_cell: float = Field(default=0.1, gt=0, description="Local map cell edge.")
+    map_cells: int = Field(
+        default=240, ge=32, description="Local map side in cells, centred on the first pose."
+    )
+    map_range: float = Field(
+        default=3.5, gt=0, description="Depth cells farther than this are not put in the map."
+    )
+    plan_window: int = Field(
+        default=64,
+        ge=16,
+        description="Side (cells) of the window around the robot the path costs are computed in; "
+        "its border stands for everything beyond (cost: straight-line estimate).",
+    )
+    crawl_cost: float = Field(
+        default=2.0, ge=1, description="Crawling a metre costs this many walked metres (slower)."
+    )
+    climb_cost: float = Field(
+        default=1.5, ge=1, description="Crossing a climbable cell costs this many walked cells."
+    )
+    unknown_cost: float = Field(
+        default=1.1, ge=1, description="Unseen cells are assumed passable at this cost."
+    )
+    near_obstacle_cost: float = Field(
+        default=1.0,
+        ge=0,
+        description="Extra cost of a cell within `near_obstacle_distance` of a blocking one "
+        "(keeps paths off walls, where the body scrapes).",
+    )
+    near_obstacle_distance: float = Field(default=0.3, gt=0, description="See near_obstacle_cost.")
+    lateral_cost: float = Field(
+        default=0.3,
+        ge=0,
+        description="Without the toy in memory, each metre off the start line costs this much "
+        "(the toy lies ahead in the starting direction).",
+    )
+    goal_radius: float = Field(
+        default=0.35,
+        gt=0,
+        description="The head this close to the toy reaches it (the task's radius, with margin).",
+    )
+    goal_reach_slack: float = Field(
+        default=0.6,
+        ge=0,
+        description="Something this little in front of the toy (leaves round it) does not stop "
+        "the robot walking to it: the head gets within reach first.",
+    )
+
     @model_validator(mode="after")
     def _ordered_heights(self) -> Self:
         if not self.ground_tolerance < self.climbable_height < self.walk_clearance:

@@ -17,10 +17,9 @@ Strategies that failed at a place are skipped there. Every rule writes what it m
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
-
+from planner.offline.choice import Choice, deg, describe_path, side_skill
 from planner.offline.memory import Memory, PlanStep
+from planner.offline.navigate import Navigator
 from planner.offline.perception import ObstacleKind, PathReport, Scene
 from planner.offline.progress import FORWARD_SKILLS, TURN_SKILLS
 from planner.offline.settings import OfflineSettings
@@ -51,60 +50,13 @@ MAX_CUT_BACK = 1.0
 MAX_DETOUR = 1.9
 
 
-@dataclass(slots=True)
-class Choice:
-    """A decision with its explanation: what was measured, why this, and what comes next."""
-
-    skill: Skill
-    magnitude: Magnitude
-    reason: str
-    plan: list[PlanStep] = field(default_factory=list)
-    risks: list[str] = field(default_factory=list)
-    turn_side: int | None = None
-    crawl_needed: float | None = None
-
-    def __post_init__(self) -> None:
-        if not self.plan or (self.plan[0].skill, self.plan[0].magnitude) != (
-            self.skill,
-            self.magnitude,
-        ):
-            self.plan.insert(0, PlanStep(self.skill, self.magnitude, self.reason))
-
-
-def deg(angle: float) -> str:
-    """Signed whole degrees, '+0' rather than '-0'."""
-    return f"{round(math.degrees(angle)) + 0:+d}"
-
-
-def side_skill(side: int) -> Skill:
-    return Skill.LEFT if side > 0 else Skill.RIGHT
-
-
-def describe_path(path: PathReport) -> str:
-    """'obstacle 0.92 m ahead, 0.08 m high: climbable' and the like."""
-    if path.kind is ObstacleKind.NONE:
-        return f"the way ahead is free for at least {path.distance:.1f} m"
-    where = f"{path.distance:.2f} m ahead"
-    if path.kind is ObstacleKind.CLIMBABLE:
-        return f"obstacle {where}, {path.top:.2f} m high: climbable"
-    if path.kind is ObstacleKind.OVERHANG and path.closed is not None:
-        return (
-            f"overhang {where} with {path.underside:.2f} m clearance, but closed "
-            f"{path.closed:.1f} m in: a dead end"
-        )
-    if path.kind is ObstacleKind.OVERHANG:
-        return f"overhang {where} with {path.underside:.2f} m clearance underneath: crawlable"
-    if path.kind is ObstacleKind.LOW_OVERHANG:
-        return f"overhang {where} only {path.underside:.2f} m above the ground: too low to crawl"
-    return f"obstacle {where}, over {path.top:.2f} m high or too narrow to pass: blocked"
-
-
 class Strategy:
     """Applies the rules. Stateless itself: all episode state is in the `Memory` passed in."""
 
     def __init__(self, settings: OfflineSettings, table: SkillTable) -> None:
         self.s = settings
         self.table = table
+        self.navigator = Navigator(settings, table)
 
     def distance(self, skill: Skill, magnitude: Magnitude) -> float:
         command = self.table.command(skill, magnitude)
@@ -119,6 +71,11 @@ class Strategy:
 
     def choose(self, scene: Scene, memory: Memory) -> Choice:
         """The next skill for this scene, given what the episode has shown so far."""
+        stuck = memory.streak >= self.s.stuck_steps_before_backoff
+        if self.s.use_local_map and scene.has_depth and not scene.obscured and not stuck:
+            navigated = self.navigator.choose(memory, describe_path(scene.ahead))
+            if navigated is not None:
+                return navigated
         choice = self._choose(scene, memory)
         if self._dithering(memory, choice):
             ahead = self.forward(scene, memory, scene.ahead)

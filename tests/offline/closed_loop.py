@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import multiprocessing
 import statistics
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 from planner.offline import OfflinePlanner
@@ -58,6 +60,24 @@ async def run_episode(course: str, seed: int, budget: float = BUDGET_S) -> Episo
                 episode.success = True
                 break
     return episode
+
+
+def run_episode_sync(course: str, seed: int) -> Episode:
+    """`run_episode` in its own event loop: a worker process's entry point."""
+    return asyncio.run(run_episode(course, seed))
+
+
+def run_all(courses: list[str], seeds: list[int], workers: int = 2) -> dict[str, list[Episode]]:
+    """Every (course, seed) episode, spread over `workers` spawned processes (the sim and the
+    planner are single-threaded, so processes are what use a second core)."""
+    jobs = [(course, seed) for course in courses for seed in seeds]
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        done = list(pool.map(run_episode_sync, *zip(*jobs, strict=True)))
+    result: dict[str, list[Episode]] = {course: [] for course in courses}
+    for episode in done:
+        result[episode.course].append(episode)
+    return result
 
 
 def summary(episodes: list[Episode]) -> tuple[float, float]:

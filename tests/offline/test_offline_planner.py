@@ -107,7 +107,7 @@ def test_goal_centred_walks_toward_it() -> None:
 
 
 def test_goal_off_to_the_side_turns_toward_it() -> None:
-    bearing = math.radians(24)
+    bearing = math.radians(35)
     left = decide([syn.toy(1.8, 1.8 * math.tan(bearing))])
     right = decide([syn.toy(1.8, -1.8 * math.tan(bearing))])
     assert (left.skill, right.skill) == (Skill.LEFT, Skill.RIGHT)

@@ -1,0 +1,272 @@
+"""A local map in the odometry frame, built from past depth frames, and path costs over it.
+
+One frame shows 69 degrees; an obstacle's side the robot turned away from is gone from view
+the next step. VLM-PC asks the model to reason over the robot's state ("its current position and
+orientation") and its history; here that history is a top-down grid in the odometry frame: each
+frame's labelled cells (free, climbable, crawlable, blocked; see `perception.CellLabels`) are
+placed with the pose, and each cell keeps a score that rises when an obstacle is seen in it and
+falls when bare floor is, so one stray frame neither creates nor erases an obstacle.
+
+`cost_to_go` runs a wavefront over a window round the robot: the cost of the cheapest path from
+each cell to the target (the toy, or progress along the starting direction), with blocked cells
+grown by half the body's width, crawling and climbing dearer than walking, and unseen cells
+assumed passable. The navigator (`navigate.py`) scores its candidate skills with it.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from planner.offline.perception import CellKind, CellLabels
+from planner.offline.settings import OfflineSettings
+
+#: score bounds and steps: an obstacle sighting adds more than a floor sighting removes
+_SCORE_MIN, _SCORE_MAX, _SEEN_OBSTACLE, _SEEN_FLOOR = -4, 6, 3, 1
+#: cost of a cell nothing can pass (finite, so cumulative sums stay exact in float64), the
+#: path cost (cells) from which a cell counts as unreachable, and the start value of the others
+_WALL = np.float32(1e4)
+_UNREACHABLE = 1e3
+_UNSET = 1e9
+#: relaxation rounds at most (each scans the window four ways; a few usually converge)
+_MAX_ROUNDS = 16
+
+
+def _disc(radius_cells: int) -> npt.NDArray[np.uint8]:
+    size = 2 * radius_cells + 1
+    return np.asarray(cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)), dtype=np.uint8)
+
+
+@dataclass(slots=True)
+class CostField:
+    """Cost-to-go (metres of walking) over a window of the map, and what each cell holds."""
+
+    origin: tuple[int, int]
+    cell: float
+    to_go: npt.NDArray[np.float32]
+    hard: npt.NDArray[np.bool_]
+    kind: npt.NDArray[np.uint8]
+
+    def index(self, x: float, y: float) -> tuple[int, int] | None:
+        i = math.floor(x / self.cell) - self.origin[0]
+        j = math.floor(y / self.cell) - self.origin[1]
+        n = self.to_go.shape[0]
+        return (i, j) if 0 <= i < n and 0 <= j < n else None
+
+    def at(self, x: float, y: float) -> float:
+        """Cost-to-go at a point; infinite outside the window or where nothing passes."""
+        ij = self.index(x, y)
+        if ij is None:
+            return math.inf
+        return float(self.to_go[ij])
+
+    def values(
+        self, xs: npt.NDArray[np.float64], ys: npt.NDArray[np.float64]
+    ) -> npt.NDArray[np.float32]:
+        """`at` for many points."""
+        n = self.to_go.shape[0]
+        i = np.floor(xs / self.cell).astype(np.intp) - self.origin[0]
+        j = np.floor(ys / self.cell).astype(np.intp) - self.origin[1]
+        inside = (i >= 0) & (i < n) & (j >= 0) & (j < n)
+        out = np.full(xs.shape, np.inf, dtype=np.float32)
+        out[inside] = self.to_go[i[inside], j[inside]]
+        return out
+
+
+class LocalMap:
+    """Obstacle scores and kinds on a fixed grid centred on the first pose."""
+
+    def __init__(self, settings: OfflineSettings, x: float, y: float) -> None:
+        self.s = settings
+        n = settings.map_cells
+        self.score = np.zeros((n, n), dtype=np.int8)
+        self.kind = np.zeros((n, n), dtype=np.uint8)
+        self.offset = (
+            math.floor(x / settings.map_cell) - n // 2,
+            math.floor(y / settings.map_cell),
+        )
+        self.offset = (self.offset[0], self.offset[1] - n // 2)
+        self.frames = 0
+
+    def _cells(
+        self, xs: npt.NDArray[np.float64], ys: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.bool_]]:
+        n, cell = self.s.map_cells, self.s.map_cell
+        i = np.floor(xs / cell).astype(np.intp) - self.offset[0]
+        j = np.floor(ys / cell).astype(np.intp) - self.offset[1]
+        inside = (i >= 0) & (i < n) & (j >= 0) & (j < n)
+        return np.where(inside, i * n + j, 0), inside
+
+    def integrate(self, x: float, y: float, yaw: float, labels: CellLabels) -> None:
+        """Place one frame's labelled cells (camera frame) at the pose."""
+        ahead = labels.forward.astype(np.float64) + self.s.camera_forward
+        left = labels.left.astype(np.float64)
+        c, s = math.cos(yaw), math.sin(yaw)
+        flat, inside = self._cells(x + c * ahead - s * left, y + s * ahead + c * left)
+        flat, kind = flat[inside], labels.kind[inside]
+        size = self.score.size
+        worst = np.zeros(size, dtype=np.uint8)
+        np.maximum.at(worst, flat, kind)
+        seen = np.flatnonzero(worst)
+        obstacle = seen[worst[seen] > CellKind.FREE]
+        floor = seen[worst[seen] == CellKind.FREE]
+        score, kinds = self.score.reshape(-1), self.kind.reshape(-1)
+        score[obstacle] = np.minimum(score[obstacle] + _SEEN_OBSTACLE, _SCORE_MAX)
+        kinds[obstacle] = worst[obstacle]
+        score[floor] = np.maximum(score[floor] - _SEEN_FLOOR, _SCORE_MIN)
+        kinds[floor] = np.where(score[floor] > 0, kinds[floor], CellKind.FREE)
+        self.frames += 1
+
+    def stand(self, x: float, y: float) -> None:
+        """The body stands here, so nothing blocking or climbable is under it."""
+        r = self.s.robot_width / 2
+        self.set_disc(x, y, r, CellKind.FREE, keep=(CellKind.CRAWL,))
+
+    def set_disc(
+        self, x: float, y: float, radius: float, kind: CellKind, keep: tuple[CellKind, ...] = ()
+    ) -> None:
+        """Label the cells within `radius` of a point (a failure felt, not seen)."""
+        cell = self.s.map_cell
+        k = math.ceil(radius / cell)
+        offsets = np.arange(-k, k + 1) * cell
+        xs, ys = np.meshgrid(x + offsets, y + offsets, indexing="ij")
+        near = np.hypot(xs - x, ys - y) <= radius + cell / 2
+        flat, inside = self._cells(xs[near], ys[near])
+        flat = flat[inside]
+        kinds, score = self.kind.reshape(-1), self.score.reshape(-1)
+        flat = flat[~np.isin(kinds[flat], keep)] if keep else flat
+        kinds[flat] = kind
+        score[flat] = _SCORE_MIN if kind is CellKind.FREE else _SCORE_MAX
+
+    def kind_at(self, x: float, y: float) -> CellKind:
+        """What the map holds at a point: the kind while its score says present, else free
+        ground if it was ever seen, else unknown."""
+        flat, inside = self._cells(np.array([x]), np.array([y]))
+        if not inside[0]:
+            return CellKind.UNKNOWN
+        kind = int(self.kind.reshape(-1)[flat[0]])
+        if self.score.reshape(-1)[flat[0]] > 0:
+            return CellKind(kind)
+        return CellKind.FREE if kind else CellKind.UNKNOWN
+
+    def cost_to_go(
+        self,
+        x: float,
+        y: float,
+        goal: tuple[float, float] | None,
+        start: tuple[float, float, float],
+    ) -> CostField:
+        """Path costs to the toy (`goal`), else to progress along the start line `start`
+        (x, y, yaw): the window's border cells stand for the rest of the way."""
+        s, n, cell = self.s, self.s.plan_window, self.s.map_cell
+        ci, cj = math.floor(x / cell) - self.offset[0], math.floor(y / cell) - self.offset[1]
+        i0, j0 = ci - n // 2, cj - n // 2
+        score = np.full((n, n), 0, dtype=np.int8)
+        kind = np.zeros((n, n), dtype=np.uint8)
+        a0, a1 = max(i0, 0), min(i0 + n, s.map_cells)
+        b0, b1 = max(j0, 0), min(j0 + n, s.map_cells)
+        if a0 < a1 and b0 < b1:
+            score[a0 - i0 : a1 - i0, b0 - j0 : b1 - j0] = self.score[a0:a1, b0:b1]
+            kind[a0 - i0 : a1 - i0, b0 - j0 : b1 - j0] = self.kind[a0:a1, b0:b1]
+        present = score > 0
+        label = np.where(present, kind, np.where(kind > 0, CellKind.FREE, CellKind.UNKNOWN))
+        label = label.astype(np.uint8)
+        origin = (i0 + self.offset[0], j0 + self.offset[1])
+        centres = (np.arange(n, dtype=np.float32) + 0.5) * cell
+        gx = centres[:, None] + origin[0] * cell
+        gy = centres[None, :] + origin[1] * cell
+        goal_zone = np.zeros((n, n), dtype=bool)
+        if goal is not None:
+            reach = s.goal_radius + s.camera_forward
+            goal_zone = np.hypot(gx - goal[0], gy - goal[1]) <= reach
+        radius = max(1, round(s.corridor_half_width / cell))
+        blocked = (label == CellKind.BLOCKED).astype(np.uint8)
+        grown = cv2.dilate(blocked, _disc(radius)).astype(bool) & ~goal_zone
+        hard = cv2.dilate(blocked, _disc(max(radius - 1, 1))).astype(bool) & ~goal_zone
+        near_r = radius + max(1, round(s.near_obstacle_distance / cell))
+        near = cv2.dilate(blocked, _disc(near_r)).astype(bool)
+        climb = cv2.dilate((label == CellKind.CLIMB).astype(np.uint8), _disc(1)).astype(bool)
+        crawl = cv2.dilate((label == CellKind.CRAWL).astype(np.uint8), _disc(radius)).astype(bool)
+        cost = np.where(label == CellKind.UNKNOWN, s.unknown_cost, 1.0).astype(np.float32)
+        cost[climb] = s.climb_cost
+        cost[crawl] = s.crawl_cost
+        cost[near] += s.near_obstacle_cost
+        cost[grown] = _WALL
+        to_go = np.full((n, n), np.inf, dtype=np.float32)
+        border = np.zeros((n, n), dtype=bool)
+        border[[0, -1], :] = True
+        border[:, [0, -1]] = True
+        if goal is not None and goal_zone.any():
+            to_go[goal_zone] = 0.0
+        elif goal is not None:
+            to_go[border] = np.hypot(gx - goal[0], gy - goal[1])[border]
+        else:
+            sx, sy, yaw = start
+            c, sn = math.cos(yaw), math.sin(yaw)
+            along = (gx - sx) * c + (gy - sy) * sn
+            lateral = -(gx - sx) * sn + (gy - sy) * c
+            here = (x - sx) * c + (y - sy) * sn
+            value = n * cell - (along - here) + s.lateral_cost * np.abs(lateral)
+            to_go[border] = value[border]
+        to_go[grown & ~goal_zone] = np.inf
+        to_go = _relax(to_go / np.float32(cell), cost) * np.float32(cell)
+        return CostField(origin, cell, to_go, hard, label)
+
+
+@functools.cache
+def _diagonals(n: int) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+    """Flat indices of an n x n grid's diagonals and anti-diagonals, one per row of a
+    (2n - 1, n) array; the short rows are padded with index n * n (a cell nothing passes)."""
+    rows = np.arange(n)
+    out = []
+    for flip in (False, True):
+        table = np.full((2 * n - 1, n), n * n, dtype=np.intp)
+        for k in range(-(n - 1), n):
+            i = rows[max(0, -k) : n - max(0, k)]
+            j = i + k
+            table[k + n - 1, : i.size] = i * n + (n - 1 - j if flip else j)
+        out.append(table)
+    return out[0], out[1]
+
+
+def _scan(d: npt.NDArray[np.float64], c: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Along axis 1, both ways: d[k] = min over j of d[j] + the costs of the cells from j
+    (exclusive) to k (inclusive), as running minima of d minus the cumulative cost."""
+    total = np.cumsum(c, axis=1)
+    d = np.minimum(d, np.minimum.accumulate(d - total, axis=1) + total)
+    flipped_c, flipped_d = c[:, ::-1], d[:, ::-1]
+    total = np.cumsum(flipped_c, axis=1)
+    scanned = np.minimum.accumulate(flipped_d - total, axis=1) + total
+    return np.minimum(flipped_d, scanned)[:, ::-1]
+
+
+def _relax(
+    to_go: npt.NDArray[np.float32], cost: npt.NDArray[np.float32]
+) -> npt.NDArray[np.float32]:
+    """Cheapest path costs in cells: to_go[i] = min(to_go[i], step * cost[i] + to_go[j]) over
+    the 8 neighbours j, to a fixed point. Each round scans rows, columns and both diagonals
+    both ways (a scan carries a cost along a whole line at once), so a path needs about one
+    round per bend rather than one per cell."""
+    n = to_go.shape[0]
+    d = np.minimum(to_go.astype(np.float64), _UNSET)
+    c = cost.astype(np.float64)
+    padded_c = np.asarray(np.append(c.reshape(-1) * math.sqrt(2.0), _WALL), dtype=np.float64)
+    diagonals = _diagonals(n)
+    for _ in range(_MAX_ROUNDS):
+        before = d.copy()
+        d = _scan(d, c)
+        d = _scan(d.T, c.T).T
+        for table in diagonals:
+            flat = np.asarray(np.append(d.reshape(-1), _UNSET), dtype=np.float64)
+            flat[table] = _scan(flat[table], padded_c[table])
+            d = flat[:-1].reshape(n, n)
+        if np.allclose(d, before, rtol=0.0, atol=1e-6):
+            break
+    out = d.astype(np.float32)
+    out[d >= _UNREACHABLE] = np.inf
+    return out

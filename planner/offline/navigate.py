@@ -1,0 +1,362 @@
+"""Choosing the next skill on the local map: a look-ahead over the skills the robot has.
+
+Turns and moves come in fixed sizes (the skill table), so rather than steering toward a path the
+navigator tries each skill it could send — Walk, Climb and Crawl straight on, Backward, and each
+turn followed by the best move from the new heading — on the map: a move runs until the body
+would meet what that gait cannot pass (a walk stops at a step or an overhang, a crawl at a step,
+any at a wall), and is scored by its duration plus the path cost left from where it ends
+(`LocalMap.cost_to_go`, turned into seconds at a walking pace). The cheapest wins; reaching the
+toy with the head ends the sum early. When the toy was seen its position is the target, else
+progress along the starting direction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.offline.choice import Choice
+from planner.offline.localmap import CostField, LocalMap
+from planner.offline.memory import Memory, PlanStep
+from planner.offline.perception import CellKind, CellLabels
+from planner.offline.progress import StepOutcome
+from planner.offline.settings import OfflineSettings
+from planner.skills import SkillTable
+from vlmpc_types import Magnitude, Skill
+
+S, M, L = Magnitude.SMALL, Magnitude.MEDIUM, Magnitude.LARGE
+#: walking pace that turns path metres into seconds (the slowest walk: walking is never a loss)
+PACE = 0.4
+#: sample spacing along a move
+STEP = 0.05
+#: a move may leave cells it cannot pass for this long (the body is standing in them)
+EXIT = 0.25
+#: extra seconds for turning straight back the other way (information it just looked at)
+REVERSAL_PENALTY = 1.5
+
+
+#: which cells each forward gait passes
+def _passes(*kinds: CellKind) -> npt.NDArray[np.bool_]:
+    """A lookup table: cell kind -> does the gait pass it."""
+    table = np.zeros(len(CellKind), dtype=bool)
+    table[list(kinds)] = True
+    return table
+
+
+PASSES = {
+    Skill.WALK: _passes(CellKind.FREE, CellKind.UNKNOWN),
+    Skill.CLIMB: _passes(CellKind.FREE, CellKind.UNKNOWN, CellKind.CLIMB),
+    Skill.CRAWL: _passes(CellKind.FREE, CellKind.UNKNOWN, CellKind.CRAWL),
+    Skill.BACKWARD: _passes(CellKind.FREE, CellKind.UNKNOWN, CellKind.CRAWL),
+}
+
+
+#: a forward skill that made no progress felt something this far ahead of the body centre
+FELT_AHEAD = 0.45
+FELT_RADIUS = 0.15
+
+
+def update_map(
+    memory: Memory, labels: CellLabels, outcome: StepOutcome, settings: OfflineSettings
+) -> None:
+    """Put this frame in the map; where a move made no progress, put what the body felt.
+
+    A walk stopped by nothing the camera saw was most likely stopped by something low under its
+    view (climbable); a climb, crawl or a second failed walk there means a wall."""
+    if memory.local_map is None:
+        memory.local_map = LocalMap(settings, memory.x, memory.y)
+    local_map = memory.local_map
+    local_map.stand(memory.x, memory.y)
+    local_map.integrate(memory.x, memory.y, memory.yaw, labels)
+    skill = outcome.skill
+    if outcome.progress is not False or skill is None or skill not in PASSES:
+        return
+    sign = -1.0 if skill is Skill.BACKWARD else 1.0
+    fx = memory.x + sign * FELT_AHEAD * math.cos(memory.yaw)
+    fy = memory.y + sign * FELT_AHEAD * math.sin(memory.yaw)
+    felt = local_map.kind_at(fx, fy)
+    kind = CellKind.BLOCKED
+    if skill is Skill.WALK and felt not in (CellKind.CLIMB, CellKind.BLOCKED):
+        kind = CellKind.CLIMB
+    local_map.set_disc(fx, fy, FELT_RADIUS, kind)
+
+
+#: Backward is for when no other option moves the body this far (boxed in, or under a dead end)
+BOXED_IN = 0.3
+#: crawled this far with crawlable cells along the body: it is under an overhang
+UNDER = 0.05
+#: radius of the ring the path's direction is read from, and its directions (from the heading)
+LOOK = 0.4
+_RING = np.array([math.pi * k / 8 for k in range(-7, 9)])
+_RING_OFF = np.abs(_RING)
+#: ring values this close to the cheapest count as ties (metres)
+TIE = 0.05
+#: a path this far off the heading needs no turn (walking corrects it)
+TURN_FREE = 0.25
+
+
+@dataclass(frozen=True, slots=True)
+class Option:
+    """One scored candidate: the skill to send now, the move it leads to, and the numbers."""
+
+    skill: Skill
+    magnitude: Magnitude
+    score: float
+    move: tuple[Skill, Magnitude]
+    travelled: float
+    left: float
+    reaches_goal: bool
+    crosses: CellKind
+
+
+class Navigator:
+    """Scores the skill table's skills on a `CostField`."""
+
+    def __init__(self, settings: OfflineSettings, table: SkillTable) -> None:
+        self.s = settings
+        self.table = table
+        turn = table.command(Skill.LEFT, S)
+        self.turn_rate = abs(turn.yaw_speed) or 0.3
+
+    def _move(self, skill: Skill, magnitude: Magnitude) -> tuple[float, float]:
+        command = self.table.command(skill, magnitude)
+        return command.vx * command.duration, command.duration
+
+    def _turn(self, skill: Skill, magnitude: Magnitude) -> tuple[float, float]:
+        command = self.table.command(skill, magnitude)
+        return command.yaw_speed * command.duration, command.duration
+
+    def simulate(
+        self,
+        field: CostField,
+        pose: tuple[float, float, float],
+        skill: Skill,
+        magnitude: Magnitude,
+        goal: tuple[float, float] | None,
+    ) -> tuple[float, float, float, bool, CellKind]:
+        """Run a move on the map: (seconds, metres travelled, cost left, head reached the toy,
+        the hardest cell kind crossed)."""
+        x, y, yaw = pose
+        distance, duration = self._move(skill, magnitude)
+        c, s = math.cos(yaw), math.sin(yaw)
+        sign = 1.0 if distance >= 0 else -1.0
+        samples = np.arange(STEP, abs(distance) + 1e-9, STEP)
+        reach = sign * (samples + self.s.robot_length / 2)
+        n = field.kind.shape[0]
+        i = np.floor((x + reach * c) / field.cell).astype(np.intp) - field.origin[0]
+        j = np.floor((y + reach * s) / field.cell).astype(np.intp) - field.origin[1]
+        inside = (i >= 0) & (i < n) & (j >= 0) & (j < n)
+        i, j = np.where(inside, i, 0), np.where(inside, j, 0)
+        kinds = field.kind[i, j]
+        blocked = field.hard[i, j] | ~PASSES[skill][kinds] | ~inside
+        lead = int(np.argmin(blocked)) if not blocked.all() else blocked.size
+        if lead and samples[lead - 1] > EXIT:
+            stop = int(np.searchsorted(samples, EXIT, side="right"))
+        else:
+            later = np.flatnonzero(blocked[lead:])
+            stop = lead + int(later[0]) if later.size else blocked.size
+        crossed = kinds[:stop]
+        hardest = CellKind.FREE
+        if stop:
+            top = int(crossed[crossed != CellKind.BLOCKED].max(initial=CellKind.FREE))
+            hardest = CellKind(top) if top in (CellKind.CLIMB, CellKind.CRAWL) else hardest
+        travelled = float(samples[stop - 1]) if stop else 0.0
+        if goal is not None and sign > 0 and stop:
+            ahead = samples[:stop] + self.s.camera_forward
+            gap = np.hypot(x + ahead * c - goal[0], y + ahead * s - goal[1])
+            hit = np.flatnonzero(gap <= self.s.goal_radius)
+            if hit.size:
+                d = float(samples[hit[0]])
+                return duration * d / abs(distance), d, 0.0, True, hardest
+        end_x, end_y = x + sign * travelled * c, y + sign * travelled * s
+        left = field.at(end_x, end_y)
+        turning = self.facing(field, end_x, end_y, yaw, left, goal)
+        return duration + turning, travelled, left, False, hardest
+
+    def facing(
+        self,
+        field: CostField,
+        x: float,
+        y: float,
+        yaw: float,
+        here: float,
+        goal: tuple[float, float] | None,
+    ) -> float:
+        """Seconds of turning still needed at (x, y) facing `yaw`: toward the toy when the body
+        is already within reach of it, else toward where the path leaves (the cheapest of a ring
+        of points round it, the one nearest straight on among near-ties); 0 straight on."""
+        if not math.isfinite(here):
+            return 0.0
+        if goal is not None and here <= 1e-6:
+            angle = math.atan2(goal[1] - y, goal[0] - x) - yaw
+            off = abs(math.atan2(math.sin(angle), math.cos(angle)))
+        else:
+            angles = yaw + _RING
+            values = field.values(x + LOOK * np.cos(angles), y + LOOK * np.sin(angles))
+            best = float(values.min())
+            if best >= here:
+                return 0.0
+            off = float(_RING_OFF[values <= best + TIE].min())
+        return max(0.0, off - TURN_FREE) / self.turn_rate
+
+    def options(
+        self,
+        field: CostField,
+        pose: tuple[float, float, float],
+        goal: tuple[float, float] | None,
+        last_turn: Skill | None,
+        banned: Skill | None,
+        under: bool = False,
+    ) -> list[Option]:
+        """Every candidate, scored; cheapest first. `under` an overhang the body cannot turn
+        (the turns stand it up), so only straight moves are tried."""
+        moves = [(Skill.WALK, S), (Skill.WALK, M), (Skill.CLIMB, S)]
+        moves += [(Skill.CRAWL, m) for m in (S, M, L)]
+        follow = [(Skill.WALK, S), (Skill.CLIMB, S), (Skill.CRAWL, M)]
+        result: list[Option] = []
+        for skill, magnitude in [*moves, (Skill.BACKWARD, S), (Skill.BACKWARD, M)]:
+            option = self._score(field, pose, skill, magnitude, goal, 0.0)
+            if option is not None and skill is not banned:
+                result.append(option)
+        for turn in (Skill.LEFT, Skill.RIGHT):
+            if turn is banned or under:
+                continue
+            for magnitude in (S, M, L):
+                angle, seconds = self._turn(turn, magnitude)
+                if last_turn is not None and last_turn is not turn:
+                    seconds += REVERSAL_PENALTY
+                turned = (pose[0], pose[1], pose[2] + angle)
+                best = None
+                for skill, move_mag in follow:
+                    option = self._score(field, turned, skill, move_mag, goal, seconds)
+                    if option is not None and (best is None or option.score < best.score):
+                        best = option
+                if best is not None:
+                    result.append(
+                        Option(
+                            turn,
+                            magnitude,
+                            best.score,
+                            best.move,
+                            best.travelled,
+                            best.left,
+                            best.reaches_goal,
+                            best.crosses,
+                        )
+                    )
+        result.sort(key=lambda o: o.score)
+        onward = [o for o in result if o.skill is not Skill.BACKWARD]
+        if onward and max(o.travelled for o in onward) >= BOXED_IN:
+            return onward
+        return result
+
+    def _score(
+        self,
+        field: CostField,
+        pose: tuple[float, float, float],
+        skill: Skill,
+        magnitude: Magnitude,
+        goal: tuple[float, float] | None,
+        before: float,
+    ) -> Option | None:
+        seconds, travelled, left, reached, crosses = self.simulate(
+            field, pose, skill, magnitude, goal
+        )
+        if not math.isfinite(left):
+            return None
+        if skill is Skill.CLIMB and crosses is not CellKind.CLIMB:
+            return None
+        if skill is Skill.CRAWL and crosses is not CellKind.CRAWL:
+            return None
+        score = before + seconds + left / PACE
+        return Option(
+            skill, magnitude, score, (skill, magnitude), travelled, left, reached, crosses
+        )
+
+    def back_out(self, option: Option, crawled: float) -> Option:
+        """Backing out from under an overhang: as far as the body crawled in."""
+        for magnitude in (S, M, L):
+            if abs(self._move(Skill.BACKWARD, magnitude)[0]) >= crawled - 0.05:
+                break
+        travelled = abs(self._move(Skill.BACKWARD, magnitude)[0])
+        return Option(
+            Skill.BACKWARD,
+            magnitude,
+            option.score,
+            (Skill.BACKWARD, magnitude),
+            travelled,
+            option.left,
+            False,
+            CellKind.CRAWL,
+        )
+
+    def beneath(self, local_map: LocalMap, memory: Memory) -> bool:
+        """Is some of the body's length (with a cell's margin) under a mapped overhang?"""
+        c, s = math.cos(memory.yaw), math.sin(memory.yaw)
+        half = self.s.robot_length / 2 + self.s.map_cell
+        return any(
+            local_map.kind_at(memory.x + d * c, memory.y + d * s) is CellKind.CRAWL
+            for d in np.arange(-half, half + 1e-9, self.s.map_cell / 2)
+        )
+
+    def choose(self, memory: Memory, ahead: str) -> Choice | None:
+        """The cheapest option on the map as a `Choice` that says what it measured, or None
+        when there is no map yet or nothing on it leads anywhere."""
+        local_map = memory.local_map
+        if local_map is None:
+            return None
+        goal = memory.goal_xy
+        start = (memory.start_x, memory.start_y, memory.start_yaw or 0.0)
+        field = local_map.cost_to_go(memory.x, memory.y, goal, start)
+        last = memory.last
+        last_turn = last[0] if last is not None and last[0] in (Skill.LEFT, Skill.RIGHT) else None
+        under = memory.crawled > UNDER and self.beneath(local_map, memory)
+        under = memory.crawled > UNDER and self.beneath(local_map, memory)
+        pose = (memory.x, memory.y, memory.yaw)
+        options = self.options(field, pose, goal, last_turn, memory.banned, under)
+        if not options:
+            return None
+        best = options[0]
+        if under and best.skill is Skill.BACKWARD:
+            best = self.back_out(best, memory.crawled)
+        here = field.at(memory.x, memory.y)
+        target = "the toy" if goal is not None else "progress in the starting direction"
+        left = f"{here:.1f} m" if math.isfinite(here) else "unknown"
+        move, move_mag = best.move
+        if best.reaches_goal:
+            then = f"{move.value} {move_mag.value} brings the head to the toy"
+        else:
+            then = (
+                f"{move.value} {move_mag.value} carries the body {best.travelled:.1f} m, leaving "
+                f"a {best.left:.1f} m path"
+            )
+        crossing = {
+            CellKind.CLIMB: " over a climbable obstacle",
+            CellKind.CRAWL: " under an overhang",
+        }.get(best.crosses, "")
+        runner_up = next((o for o in options if o.skill is not best.skill), None)
+        alternative = (
+            f"; the next best, {runner_up.skill.value} {runner_up.magnitude.value}, scores "
+            f"{runner_up.score:.1f} s"
+            if runner_up is not None
+            else ""
+        )
+        reason = (
+            f"{ahead}; on the local map ({local_map.frames} frames) the cheapest path to "
+            f"{target} from here is {left}; {then}{crossing} (about {best.score:.1f} s in all)"
+            f"{alternative}"
+        )
+        plan = [PlanStep(best.skill, best.magnitude, reason)]
+        if best.skill is not move:
+            plan.append(PlanStep(move, move_mag, "move on along the mapped path"))
+        plan.append(PlanStep(Skill.WALK, M, f"continue toward {target}"))
+        return Choice(
+            best.skill,
+            best.magnitude,
+            reason,
+            plan,
+            ["the map only knows what the camera has seen; unseen ground is assumed passable"],
+        )
