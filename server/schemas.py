@@ -208,6 +208,7 @@ class BackendInfo(BaseModel):
 class CourseInfo(BaseModel):
     name: str
     backend: str
+    title: str = ""
     description: str = ""
 
 
@@ -224,7 +225,9 @@ class ModelInfo(BaseModel):
 
 
 class Health(BaseModel):
-    status: Literal["ok"]
+    """`ok`, or `unhealthy` (HTTP 503) while the database does not answer."""
+
+    status: Literal["ok", "unhealthy"]
     version: str
     database: str
     revision: str | None

@@ -163,7 +163,12 @@ class Settings(BaseSettings):
         default=None,
         description="API token; default: generated on first start into DATA_DIR/token.",
     )
-    log_level: str = "info"
+    log_level: Literal["critical", "error", "warning", "info", "debug", "trace"] = Field(
+        default="info", description="Log level of the service (and uvicorn)."
+    )
+    log_format: Literal["text", "json"] = Field(
+        default="text", description="text, or json: one object per line with episode/step ids."
+    )
     server: ServerSettings = ServerSettings()
     runner: RunnerSettings = RunnerSettings()
     defaults: DefaultSettings = DefaultSettings()

@@ -89,7 +89,9 @@ class AnthropicClient(VlmClient):
         started = time.perf_counter()
         try:
             response = await self._sdk.messages.create(**request)
-        except anthropic.AnthropicError as exc:
+        # ValueError: a 200 whose body is not JSON (a proxy's error page), which the SDK
+        # lets through undecorated; it is a server fault like any other.
+        except (anthropic.AnthropicError, ValueError) as exc:
             raise convert_sdk_error(
                 exc,
                 self,

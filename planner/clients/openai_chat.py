@@ -96,7 +96,9 @@ class OpenAIChatClient(VlmClient):
         started = time.perf_counter()
         try:
             response = await self._sdk.chat.completions.create(**request)
-        except openai.OpenAIError as exc:
+        # ValueError: a 200 whose body is not JSON (a proxy's error page), which the SDK
+        # lets through undecorated; it is a server fault like any other.
+        except (openai.OpenAIError, ValueError) as exc:
             raise convert_sdk_error(
                 exc,
                 self,

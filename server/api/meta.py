@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import asyncio
+import logging
 from importlib.metadata import PackageNotFoundError, version
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Path, Query, Response
+from fastapi.responses import JSONResponse
+from sqlalchemy import text
 from sqlalchemy.engine import make_url
+from sqlalchemy.exc import SQLAlchemyError
+from sqlalchemy.ext.asyncio import AsyncEngine
 
 from server.api.deps import services
 from server.api.services import Services
@@ -22,7 +28,9 @@ from server.schemas import (
     ModelInfo,
 )
 
+log = logging.getLogger(__name__)
 router = APIRouter(tags=["meta"])
+HEALTH_TIMEOUT_S = 2.0
 Svc = Annotated[Services, Depends(services)]
 
 
@@ -49,12 +57,22 @@ async def list_backends(svc: Svc) -> list[dict[str, Any]]:
 
 @router.get("/api/courses", response_model=list[CourseInfo], summary="Simulated courses")
 async def list_courses(svc: Svc) -> list[dict[str, Any]]:
-    return [
-        CourseInfo(name=name, backend=e.name).model_dump()
-        for e in svc.backends.entries()
-        if e.course_map is not None
-        for name in e.courses()
-    ]
+    """Each course with the title and description its course file gives."""
+    out = []
+    for e in svc.backends.entries():
+        if e.course_map is None:
+            continue
+        for name in e.courses():
+            data = e.course_map(name, None)
+            out.append(
+                CourseInfo(
+                    name=name,
+                    backend=e.name,
+                    title=str(data.get("title") or name),
+                    description=str(data.get("description") or ""),
+                ).model_dump()
+            )
+    return out
 
 
 @router.get(
@@ -97,15 +115,33 @@ async def list_models(svc: Svc) -> list[dict[str, Any]]:
     return [ModelInfo(spec=s, default=s == default).model_dump() for s in specs]
 
 
-@router.get("/healthz", response_model=Health, summary="Liveness and database revision")
-async def healthz(svc: Svc) -> dict[str, Any]:
-    return Health(
-        status="ok",
+@router.get(
+    "/healthz",
+    response_model=Health,
+    responses={503: {"model": Health, "description": "The database does not answer."}},
+    summary="Liveness, database reachability and revision",
+)
+async def healthz(svc: Svc) -> JSONResponse:
+    healthy = await database_answers(svc.engine)
+    body = Health(
+        status="ok" if healthy else "unhealthy",
         version=_version(),
         database=make_url(svc.settings.resolved_database_url).get_backend_name(),
         revision=svc.revision,
         active_episodes=svc.manager.active_count(),
     ).model_dump()
+    return JSONResponse(body, status_code=200 if healthy else 503)
+
+
+async def database_answers(engine: AsyncEngine) -> bool:
+    """`SELECT 1` within HEALTH_TIMEOUT_S: a stopped database makes the service unhealthy."""
+    try:
+        async with asyncio.timeout(HEALTH_TIMEOUT_S), engine.connect() as conn:
+            await conn.execute(text("SELECT 1"))
+    except (TimeoutError, OSError, SQLAlchemyError) as exc:
+        log.warning("health: the database does not answer: %s", exc)
+        return False
+    return True
 
 
 @router.get(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from planner.skills import PRESETS, SkillTableError, load_skill_table
-from server.cli import db, go1, plan, run, serve, sim
+from server.cli import config, db, go1, plan, run, serve, sim
 from server.cli import eval as evaluation
 from vlmpc_types import Magnitude, Skill
 
@@ -21,6 +21,7 @@ app.command("plan")(plan.plan)
 app.command("serve")(serve.serve)
 app.command("run")(run.run)
 app.add_typer(db.db_app, name="db")
+app.add_typer(config.config_app, name="config")
 app.add_typer(go1.go1_app, name="go1")
 sim.register(app)
 evaluation.register(app)

@@ -2,20 +2,25 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
 import typer
 
+from server.cli.config import load_settings
 from server.errors import DatabaseBehindError
-from server.settings import Settings, get_settings
+from server.settings import Settings
+
+#: The providers' own key variables, which the SDKs read when the settings give none.
+PROVIDER_KEY_ENV = ("OPENAI_API_KEY", "ANTHROPIC_API_KEY")
 
 
 def settings_with(
     *, host: str | None = None, port: int | None = None, data_dir: Path | None = None
 ) -> Settings:
     """The configured settings with the command-line overrides on top."""
-    base = get_settings()
+    base = load_settings()
     overrides: dict[str, Any] = {}
     if data_dir is not None:
         overrides["data_dir"] = data_dir
@@ -36,10 +41,12 @@ def serve(
 
     from server.api.app import create_app
     from server.api.services import load_or_create_token
+    from server.logs import configure
 
     settings = settings_with(host=host, port=port, data_dir=data_dir)
     settings.data_dir.mkdir(parents=True, exist_ok=True)
     token = load_or_create_token(settings)
+    configure(settings.log_level, settings.log_format, secrets=secrets_of(settings, token))
     check_database(settings)
     shown_host = "127.0.0.1" if settings.server.host in ("0.0.0.0", "") else settings.server.host
     url = f"http://{shown_host}:{settings.server.port}/"
@@ -50,10 +57,20 @@ def serve(
         host=settings.server.host,
         port=settings.server.port,
         log_level=settings.log_level,
+        log_config=None,
         ws="websockets-sansio",
         lifespan="on",
     )
     uvicorn.Server(config).run()
+
+
+def secrets_of(settings: Settings, token: str) -> list[str]:
+    """Every secret the process knows: masked in every log line."""
+    models = settings.models
+    keys = (models.openai_api_key, models.anthropic_api_key, models.openai_compat_api_key)
+    found = [token, *(k.get_secret_value() for k in keys if k is not None)]
+    found += [os.environ.get(name, "") for name in PROVIDER_KEY_ENV]
+    return [s for s in found if s]
 
 
 def check_database(settings: Settings) -> None:

@@ -50,6 +50,7 @@ from server.events import (
     SkillStartedEvent,
     StepRecordedEvent,
 )
+from server.logs import bind_episode, bind_step
 from server.metrics import Metrics
 from server.runner.live import LiveFrames, LiveSink, publish_frame
 from server.runner.recorder import Recorder, StepDraft
@@ -196,6 +197,7 @@ class EpisodeRunner:
     # ----------------------------------------------------------------- the loop
     async def run(self) -> None:
         """The whole episode; never raises (the outcome is in `state` and `end_reason`)."""
+        bind_episode(self.id)
         try:
             await self.robot.connect()
             self._t_start = time.monotonic()
@@ -236,9 +238,17 @@ class EpisodeRunner:
             return
         exc = task.exception()
         if exc is not None:
+            # A skill cut short by a robot fault (link lost mid-skill) is still a step: record
+            # it with the reason, unless recording is what failed.
+            draft, self._draft = self._draft, None
+            if draft is not None and draft.decision is not None and draft.recording is None:
+                draft.error = draft.error or _describe(exc)
+                with contextlib.suppress(Exception):
+                    await self._record(draft)
             raise exc
 
     async def _step(self, index: int) -> None:
+        bind_step(index)
         draft = StepDraft(index=index, started_at=utcnow(), t0=time.monotonic())
         self._draft = draft
         observation = await self.robot.observe()

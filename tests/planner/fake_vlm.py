@@ -3,6 +3,10 @@
 Real HTTP (FastAPI + uvicorn on a free 127.0.0.1 port, in a thread), so the official SDKs run
 unchanged: their retries, timeouts and error mapping are exercised for real. Each request takes
 the next scripted answer (a reply text, an HTTP error with headers, or a delay) and is recorded.
+
+Fault modes for the fault-injection tests: `mode="garbage"` answers 200 with a body that is not
+JSON, `mode="cut"` sends the headers and half the body, then drops the connection (a reply cut
+mid-stream). `default` answers every request once the script is used up (unset: a 500).
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from typing import Any, Self
 
 import uvicorn
 from fastapi import FastAPI, Request
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
 
 FAKE_IMAGE_TOKENS = 85  # what the fake reports per image in prompt_tokens_details
 
@@ -32,6 +36,38 @@ class Scripted:
     headers: dict[str, str] = field(default_factory=dict)
     error: str = "scripted error"
     delay_s: float = 0.0
+    mode: str = "normal"
+
+
+class CutResponse(Response):
+    """Announces the whole body, sends half of it and aborts: the client sees a torn reply."""
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        await send(
+            {
+                "type": "http.response.start",
+                "status": self.status_code,
+                "headers": self.raw_headers,
+            }
+        )
+        await send(
+            {
+                "type": "http.response.body",
+                "body": self.body[: len(self.body) // 2],
+                "more_body": True,
+            }
+        )
+        raise ConnectionAbortedError("fake server: reply cut mid-stream")
+
+
+def _faulty(answer: Scripted, response: JSONResponse) -> Response:
+    if answer.mode == "garbage":
+        return Response(
+            b"\x00<html>upstream exploded</html", status_code=200, media_type="application/json"
+        )
+    if answer.mode == "cut":
+        return CutResponse(response.body, status_code=200, media_type="application/json")
+    return response
 
 
 @dataclass
@@ -71,6 +107,7 @@ class Recorded:
 class FakeVlmServer:
     def __init__(self) -> None:
         self.script: deque[Scripted] = deque()
+        self.default: Scripted | None = None
         self.requests: list[Recorded] = []
         self._lock = threading.Lock()
         self._server: uvicorn.Server | None = None
@@ -105,6 +142,8 @@ class FakeVlmServer:
         with self._lock:
             self.requests.append(Recorded(path, dict(request.headers), body))
             if not self.script:
+                if self.default is not None:
+                    return self.default
                 return Scripted(None, status=500, error="fake server: script exhausted")
             return self.script.popleft()
 
@@ -112,7 +151,7 @@ class FakeVlmServer:
         app = FastAPI()
 
         @app.post("/v1/chat/completions")
-        async def chat(request: Request) -> JSONResponse:
+        async def chat(request: Request) -> Response:
             body = await request.json()
             answer = self._next("/v1/chat/completions", request, body)
             if answer.delay_s:
@@ -128,7 +167,7 @@ class FakeVlmServer:
             )
             prompt = text_chars // 4 + images * FAKE_IMAGE_TOKENS
             completion = len(answer.text or "") // 4
-            return JSONResponse(
+            reply = JSONResponse(
                 {
                     "id": f"chatcmpl-{len(self.requests)}",
                     "object": "chat.completion",
@@ -153,6 +192,7 @@ class FakeVlmServer:
                 },
                 headers=answer.headers,
             )
+            return _faulty(answer, reply)
 
         @app.post("/v1/messages")
         async def messages(request: Request) -> JSONResponse:
