@@ -32,7 +32,7 @@ S, M, L = Magnitude.SMALL, Magnitude.MEDIUM, Magnitude.LARGE
 PACE = 0.4
 #: sample spacing along a move
 STEP = 0.05
-#: a move may leave cells it cannot pass for this long (the body is standing in them)
+#: a move may leave the margin round a wall for this long (the body is standing in it)
 EXIT = 0.25
 #: extra seconds for turning straight back the other way (information it just looked at)
 REVERSAL_PENALTY = 1.5
@@ -151,13 +151,14 @@ class Navigator:
         inside = (i >= 0) & (i < n) & (j >= 0) & (j < n)
         i, j = np.where(inside, i, 0), np.where(inside, j, 0)
         kinds = field.kind[i, j]
-        blocked = field.hard[i, j] | ~PASSES[skill][kinds] | ~inside
-        lead = int(np.argmin(blocked)) if not blocked.all() else blocked.size
-        if lead and samples[lead - 1] > EXIT:
-            stop = int(np.searchsorted(samples, EXIT, side="right"))
-        else:
-            later = np.flatnonzero(blocked[lead:])
-            stop = lead + int(later[0]) if later.size else blocked.size
+        wrong = ~PASSES[skill][kinds] | ~inside
+        near_wall = field.hard[i, j]
+        lead = int(np.argmin(near_wall)) if not near_wall.all() else near_wall.size
+        lead = min(lead, int(np.searchsorted(samples, EXIT, side="right")))
+        blocked = wrong.copy()
+        blocked[lead:] |= near_wall[lead:]
+        hits = np.flatnonzero(blocked)
+        stop = int(hits[0]) if hits.size else blocked.size
         crossed = kinds[:stop]
         hardest = CellKind.FREE
         if stop:
