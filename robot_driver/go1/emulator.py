@@ -4,7 +4,8 @@ It decodes HighCmd from whoever sends to it (the last valid sender is its peer, 
 answers the SDK on the Jetson or a laptop), moves a motion model, and streams HighState to the
 peer at the robot's rate: odometry, body-frame velocity, IMU, battery, mode, gait, body height.
 The default model is kinematic: commanded velocities are followed with a short lag, nothing is
-in the way. A MuJoCo course can stand in for the model (`vlmpc go1 emulate --course`).
+in the way. A MuJoCo course can stand in for the model: `SimMotion` (sim_motion.py), put
+together with the head camera stream by `CourseEmulator` (`vlmpc go1 emulate --course`).
 
 Like the robot's controller, it stops walking when commands stop arriving. Fault injection
 (dropped or corrupted HighState, seeded) exercises the driver's link counters.

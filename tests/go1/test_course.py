@@ -110,7 +110,7 @@ async def test_camera_frames_decode_and_change_when_the_robot_turns(
     assert after.pose.yaw - before.pose.yaw == pytest.approx(0.75, rel=0.15)
 
 
-async def test_stop_reaches_the_emulator_within_50_ms_and_the_body_stops(
+async def test_stop_reaches_the_emulator_within_50_ms_the_body_stops_estop_sinks(
     course: CourseEmulator,
 ) -> None:
     emulator = course.emulator
@@ -132,10 +132,18 @@ async def test_stop_reaches_the_emulator_within_50_ms_and_the_body_stops(
         for _ in range(100):  # ~0.2 s of states
             await robot.driver.link.wait_state(within=1.0)
         later = course.motion.world_pose
+        # e-stop: damping reaches the emulator and the body sinks as far as the sim goes
+        await robot.estop()
+        await emulator.wait_for_command(lambda c: c.mode == Mode.DAMPING, within=STOP_LATENCY * 4)
+        deadline = time.monotonic() + 2.0
+        sunk = await robot.driver.link.wait_state(within=1.0)
+        while sunk.body_height > 0.2 and time.monotonic() < deadline:
+            sunk = await robot.driver.link.wait_state(within=1.0)
     assert seen.at - t0 < STOP_LATENCY
     assert result.stopped and result.seconds < 2.0
     assert abs(course.motion.body.vx) <= 0.01, "the sim body kept moving after the stop"
     assert settled is not None and later is not None and settled.distance_to(later) < 0.005
+    assert sunk.mode == Mode.DAMPING and sunk.body_height <= 0.2
 
 
 async def test_emulate_course_command_serves_protocol_and_camera() -> None:
