@@ -23,6 +23,8 @@ from collections.abc import Awaitable
 from dataclasses import dataclass
 from typing import Any
 
+from sqlalchemy.exc import SQLAlchemyError
+
 from planner.base import Decision, Planner
 from planner.errors import (
     ModelSpecError,
@@ -72,6 +74,9 @@ FATAL_PLANNER_ERRORS = (
 #: How long the final robot.stop() may take before we give up waiting on it.
 FINAL_STOP_TIMEOUT_S = 2.0
 BUDGET_EPSILON_S = 1e-6
+#: Backoff while the database is down at the end of an episode.
+END_RETRY_FIRST_S = 0.1
+END_RETRY_MAX_S = 2.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -502,16 +507,42 @@ class EpisodeRunner:
         self.success = state is EpisodeState.SUCCEEDED
         self.end_reason = reason
         self._update_wall()
+        end = {"ended_at": utcnow(), "end_reason": reason, "success": self.success}
+        recorded = True
         try:
-            await self._transition(
-                state, ended_at=utcnow(), end_reason=reason, success=self.success
-            )
+            await self._transition(state, **end)
         except Exception:
-            log.exception("episode %s: could not record its end", self.id)
+            log.exception("episode %s: could not record its end; retrying", self.id)
+            recorded = False
             self.state = state
+            self.bus.publish(
+                EpisodeStateEvent(
+                    episode_id=self.id, state=state.value, reason=reason, success=self.success
+                )
+            )
         if self.metrics is not None:
             self.metrics.episodes.labels(state.value).inc()
         self._done.set()
+        if not recorded:
+            await self._record_end_later(state, end)
+
+    async def _record_end_later(self, state: EpisodeState, end: dict[str, Any]) -> None:
+        """The database was down when the episode ended: write its end once it answers again
+        (until then the API shows the live runner's state; a restart marks it interrupted)."""
+        delay = END_RETRY_FIRST_S
+        while True:
+            # Backoff between attempts at an unreachable database, not synchronisation.
+            await asyncio.sleep(delay)
+            try:
+                await self.recorder.update_episode(
+                    self.id, state=state.value, **self._totals(), **end
+                )
+            except Exception as exc:
+                delay = min(delay * 2, END_RETRY_MAX_S)
+                log.debug("episode %s: end still not recorded: %s", self.id, exc)
+                continue
+            log.info("episode %s: end recorded after the database came back", self.id)
+            return
 
     async def _transition(self, target: EpisodeState, **values: Any) -> None:
         check_transition(self.state, target)
@@ -548,6 +579,8 @@ def _describe(exc: BaseException) -> str:
     kind = getattr(exc, "kind", None)
     if isinstance(exc, RobotError):
         return f"robot: {text}"
+    if isinstance(exc, SQLAlchemyError | OSError):
+        return f"database or storage unavailable: {text.splitlines()[0][:300]}"
     if kind:
         return f"model {kind}: {text}"
     return text
