@@ -160,9 +160,11 @@ class LocalMap:
         y: float,
         goal: tuple[float, float] | None,
         start: tuple[float, float, float],
+        squeeze: bool = False,
     ) -> CostField:
         """Path costs to the toy (`goal`), else to progress along the start line `start`
-        (x, y, yaw): the window's border cells stand for the rest of the way."""
+        (x, y, yaw): the window's border cells stand for the rest of the way. `squeeze` grows
+        walls by a cell less (a tight gap the map's 10 cm cells may have closed)."""
         s, n, cell = self.s, self.s.plan_window, self.s.map_cell
         ci, cj = math.floor(x / cell) - self.offset[0], math.floor(y / cell) - self.offset[1]
         i0, j0 = ci - n // 2, cj - n // 2
@@ -184,7 +186,7 @@ class LocalMap:
         if goal is not None:
             reach = s.goal_radius + s.camera_forward
             goal_zone = np.hypot(gx - goal[0], gy - goal[1]) <= reach
-        radius = max(1, round(s.corridor_half_width / cell))
+        radius = max(1, round(s.corridor_half_width / cell) - (1 if squeeze else 0))
         blocked = (label == CellKind.BLOCKED).astype(np.uint8)
         grown = cv2.dilate(blocked, _disc(radius)).astype(bool) & ~goal_zone
         hard = cv2.dilate(blocked, _disc(max(radius - 1, 1))).astype(bool) & ~goal_zone

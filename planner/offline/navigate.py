@@ -315,9 +315,13 @@ class Navigator:
         last = memory.last
         last_turn = last[0] if last is not None and last[0] in (Skill.LEFT, Skill.RIGHT) else None
         under = memory.crawled > UNDER and self.beneath(local_map, memory)
-        under = memory.crawled > UNDER and self.beneath(local_map, memory)
         pose = (memory.x, memory.y, memory.yaw)
         options = self.options(field, pose, goal, last_turn, memory.banned, under)
+        squeeze = ""
+        if not options:
+            field = local_map.cost_to_go(memory.x, memory.y, goal, start, squeeze=True)
+            options = self.options(field, pose, goal, last_turn, memory.banned, under)
+            squeeze = " (with walls grown a cell less: no wider way is mapped)"
         if not options:
             return None
         best = options[0]
@@ -347,7 +351,8 @@ class Navigator:
         )
         reason = (
             f"{ahead}; on the local map ({local_map.frames} frames) the cheapest path to "
-            f"{target} from here is {left}; {then}{crossing} (about {best.score:.1f} s in all)"
+            f"{target}{squeeze} from here is {left}; {then}{crossing} (about {best.score:.1f} s "
+            "in all)"
             f"{alternative}"
         )
         plan = [PlanStep(best.skill, best.magnitude, reason)]
