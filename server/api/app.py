@@ -14,7 +14,8 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
-from server.api import episodes, errors, meta, static, ws
+from server.api import chase, control_all, episodes, errors, meta, results, static, ws
+from server.api.limits import BodyLimit
 from server.api.services import Services, load_or_create_token
 from server.backends import BackendRegistry, default_backends
 from server.db.engine import is_sqlite, make_engine, make_sessionmaker
@@ -90,7 +91,11 @@ def create_app(
             allow_headers=["Authorization", "Content-Type"],
         )
     errors.install(app)
+    app.add_middleware(BodyLimit, max_bytes=settings.server.max_body_bytes)
     app.include_router(episodes.router)
+    app.include_router(chase.router)
+    app.include_router(control_all.router)
+    app.include_router(results.router)
     app.include_router(meta.router)
     app.include_router(ws.router)
     app.include_router(static.router)

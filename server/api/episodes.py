@@ -17,6 +17,7 @@ from server.db import repository as repo
 from server.db.models import Episode
 from server.errors import NotFoundError
 from server.runner.episode import OperatorChoice
+from server.runner.inflight import EpisodeNow, in_flight
 from server.schemas import (
     EpisodeCreate,
     EpisodeDetail,
@@ -62,12 +63,14 @@ def episode_out(svc: Services, episode: Episode) -> dict[str, Any]:
     return out.model_dump(mode="json")
 
 
-async def load_detail(svc: Services, episode_id: str) -> dict[str, Any]:
+async def load_detail(svc: Services, episode_id: str, since: int | None = None) -> dict[str, Any]:
+    """The episode with its steps (only those after step `since` when given)."""
     async with svc.sessions() as session:
         episode = await repo.get_episode(session, episode_id, with_steps=True)
         if episode is None:
             raise NotFoundError(f"no episode {episode_id!r}")
-        detail = EpisodeDetail.of(episode, list(episode.steps)).model_dump(mode="json")
+        steps = [s for s in episode.steps if since is None or s.index > since]
+        detail = EpisodeDetail.of(episode, steps).model_dump(mode="json")
     detail.update(episode_out(svc, episode))
     return detail
 
@@ -114,12 +117,24 @@ async def list_episodes(
 
 @router.get(
     "/{episode_id}",
-    response_model=EpisodeDetail,
+    response_model=EpisodeNow,
     responses=NOT_FOUND,
-    summary="One episode with its steps",
+    summary="One episode with its steps and the step in flight",
 )
-async def get_episode(episode_id: EpisodeId, svc: Svc) -> dict[str, Any]:
-    return await load_detail(svc, episode_id)
+async def get_episode(
+    episode_id: EpisodeId,
+    svc: Svc,
+    since: Annotated[
+        int | None,
+        Query(ge=-1, le=1_000_000, description="Only the steps after this one (-1: all)."),
+    ] = None,
+) -> dict[str, Any]:
+    runner = svc.manager.runner(episode_id)
+    current = in_flight(runner) if runner is not None else None
+    detail = await load_detail(svc, episode_id, since)
+    recorded = current is not None and current.step < detail["step_count"]
+    detail["current"] = None if current is None or recorded else current.model_dump(mode="json")
+    return detail
 
 
 async def _after_control(svc: Services, episode_id: str) -> dict[str, Any]:

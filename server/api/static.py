@@ -12,11 +12,14 @@ on the same host, where every client looks like loopback).
 from __future__ import annotations
 
 import html
+import os
 from pathlib import Path
 
 from fastapi import APIRouter, FastAPI, Request
 from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.responses import Response
+from starlette.types import Scope
 
 from server.api.deps import services
 
@@ -59,6 +62,26 @@ async def index(request: Request) -> HTMLResponse:
     return HTMLResponse(page, headers={"Cache-Control": "no-store"})
 
 
+class RevalidatedStaticFiles(StaticFiles):
+    """Static files the browser must revalidate before use (`Cache-Control: no-cache`).
+
+    The ETag and Last-Modified StaticFiles sends make the check a 304 when nothing changed,
+    and an upgraded dashboard is picked up on the next load instead of mixing old modules
+    with new ones.
+    """
+
+    def file_response(
+        self,
+        full_path: str | os.PathLike[str],
+        stat_result: os.stat_result,
+        scope: Scope,
+        status_code: int = 200,
+    ) -> Response:
+        response = super().file_response(full_path, stat_result, scope, status_code)
+        response.headers["Cache-Control"] = "no-cache"
+        return response
+
+
 def mount(app: FastAPI, folder: Path | None) -> None:
     """Serve each folder of web/ (css/, js/, …) under its own path.
 
@@ -69,4 +92,8 @@ def mount(app: FastAPI, folder: Path | None) -> None:
         return
     for child in sorted(target.iterdir()):
         if child.is_dir() and not child.name.startswith((".", "_")) and child.name != "api":
-            app.mount(f"/{child.name}", StaticFiles(directory=child), name=f"web-{child.name}")
+            app.mount(
+                f"/{child.name}",
+                RevalidatedStaticFiles(directory=child),
+                name=f"web-{child.name}",
+            )

@@ -1,8 +1,9 @@
 """WebSocket `/ws/episodes/{id}`: a snapshot, then the episode's events; control with the token.
 
-On connect the client first gets `{"type": "snapshot", "episode": {... "steps": [...]}, "seq": N}`
-(the episode as `GET /api/episodes/{id}` returns it and the last event sequence number), then
-every event as JSON. A `frame` event is followed by one binary message: its JPEG. Events with
+On connect the client first gets `{"type": "snapshot", "episode": {... "steps": [...]}, "seq": N,
+"current": {...} | null}` (the episode as `GET /api/episodes/{id}` returns it, the last event
+sequence number, and the step in flight: see `server.runner.inflight`), then every event as
+JSON. A `frame` event is followed by one binary message: its JPEG. Events with
 `seq <= N` are already in the snapshot; steps may arrive twice around the snapshot (dedupe by
 `step`). When the episode ends the server closes with 1000.
 
@@ -34,6 +35,7 @@ from server.api.services import Services
 from server.errors import AuthError, BadRequestError, NotFoundError, ServiceError
 from server.events import EpisodeStateEvent, FrameEvent, SubscriberOverflowError, Subscription
 from server.runner.episode import OperatorChoice
+from server.runner.inflight import in_flight
 from server.schemas import OperatorDecision
 from server.state import EpisodeState
 
@@ -53,13 +55,25 @@ async def episode_socket(websocket: WebSocket, episode_id: str) -> None:
     authorized = token_ok(bearer_from_headers(websocket), svc.token)
     subscription = svc.bus.subscribe(episode_id)
     try:
+        # Sequence number and step in flight first, the database read after: whatever
+        # happens during the read comes again as events (seq > N), so nothing falls between.
+        seq = svc.bus.last_seq(episode_id)
+        runner = svc.manager.runner(episode_id)
+        current = in_flight(runner) if runner is not None else None
         try:
             snapshot = await load_detail(svc, episode_id)
         except NotFoundError as exc:
             await websocket.close(code=exc.ws_close_code, reason=exc.reason)
             return
+        if current is not None and current.step < snapshot["step_count"]:
+            current = None  # recorded during the read: it is in the snapshot's steps
         await websocket.send_json(
-            {"type": "snapshot", "episode": snapshot, "seq": svc.bus.last_seq(episode_id)}
+            {
+                "type": "snapshot",
+                "episode": snapshot,
+                "seq": seq,
+                "current": current.model_dump(mode="json") if current else None,
+            }
         )
         if EpisodeState(snapshot["state"]).terminal and svc.manager.runner(episode_id) is None:
             await websocket.close(code=CLOSE_NORMAL, reason="episode has ended")

@@ -230,6 +230,19 @@ class EpisodeManager:
     def active_count(self) -> int:
         return len(self._active)
 
+    def active_ids(self) -> list[str]:
+        """Ids of the episodes running here, oldest first."""
+        return list(self._active)
+
+    async def stop_all(self) -> list[str]:
+        """Stop every running episode at once; the ids that were stopped."""
+        ids = self.active_ids()
+        outcomes = await asyncio.gather(*(self.stop(i) for i in ids), return_exceptions=True)
+        for episode_id, outcome in zip(ids, outcomes, strict=True):
+            if isinstance(outcome, BaseException):
+                log.error("stop-all: episode %s did not stop cleanly: %s", episode_id, outcome)
+        return ids
+
     async def _live_runner(self, episode_id: str) -> EpisodeRunner:
         runner = self.runner(episode_id)
         if runner is not None:

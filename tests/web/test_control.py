@@ -46,6 +46,25 @@ def test_space_in_a_text_field_types_a_space_but_escape_still_stops(
     expect(page.locator("#stop-scope")).to_have_text("nothing running")
 
 
+def test_stop_outside_an_episode_page_stops_every_running_episode(
+    page: Page, service: LiveService
+) -> None:
+    service.stop_all()
+    first = service.start_episode(course="indoor-1", budget_s=60)
+    second = service.start_episode(course="outdoor-2", budget_s=60)
+    posts: list[str] = []
+    page.on("request", lambda r: posts.append(r.url) if r.method == "POST" else None)
+    page.goto("/#/episodes")
+    expect(page.locator("#stop-scope")).to_have_text("all 2 running")
+    page.click("#stop-global")
+    for episode in (first, second):
+        stopped = service.wait_for(episode["id"], lambda e: e["state"] == "stopped", within=2)
+        assert stopped["end_reason"] == "operator stop"
+    assert [url.removeprefix(service.url) for url in posts] == ["/api/stop-all"]
+    expect(page.locator("#stop-scope")).to_have_text("nothing running")
+    expect(page.locator("#toasts")).to_contain_text(f"Stopped {first['id'][:8]}")
+
+
 def test_override_approve_then_replace(page: Page, service: LiveService) -> None:
     episode = service.start_episode(course="indoor-1", budget_s=60, override=True)
     page.goto(f"/#/episodes/{episode['id']}")
@@ -80,7 +99,8 @@ def test_socket_drop_is_reported_and_stop_still_works(page: Page, service: LiveS
     open_live(page, episode["id"])
     expect(page.locator("#link-status")).to_have_text("live link")
     state["dropped"] = True
-    state["route"].close(code=4000, reason="test: link down")
+    with page.expect_request(re.compile(rf"/api/episodes/{episode['id']}\?since=-?\d+$")):
+        state["route"].close(code=4000, reason="test: link down")
     expect(page.locator("#link-status")).to_have_text("link lost")
     expect(page.locator("#live-banner")).to_contain_text("Controls still work")
     screenshot(page, "link-lost")

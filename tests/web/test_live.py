@@ -57,3 +57,33 @@ def test_start_from_form_watch_frames_and_reasoning_then_stop(
         assert shown_step == len(recorded)
     expect(page.locator("#end-banner")).to_contain_text("operator stop")
     expect(page.locator("#stop-episode")).to_be_disabled()
+
+
+def test_a_late_joiner_sees_the_step_in_flight_and_the_chase_camera(
+    page: Page, service: LiveService
+) -> None:
+    episode = service.start_episode(course="indoor-2", budget_s=60, seed=2, override=True)
+    waiting = service.wait_for(
+        episode["id"],
+        lambda e: e["current"] is not None and e["current"]["phase"] == "awaiting_operator",
+        within=30,
+    )
+    current = waiting["current"]
+    page.goto(f"/#/episodes/{episode['id']}")
+    # Shown from the snapshot's `current`: nothing about step 0 has been recorded yet.
+    expect(page.locator("#reasoning-step")).to_have_text("step 0")
+    expect(page.locator("#reasoning")).to_have_text(current["reply"]["reasoning"])
+    expect(page.locator("#reasoning")).not_to_have_class(re.compile("thinking"))
+    expect(page.locator("#now-skill")).to_have_text("awaiting you")
+    expect(page.locator(".tl-step.current")).to_have_attribute("data-index", "0")
+    assert service.episode(episode["id"])["steps"] == []
+
+    chase = page.locator("#chase")
+    expect(chase).to_be_visible(timeout=10_000)
+    expect(page.locator("#follow")).to_be_hidden()
+    expect(page.locator("#chase-note")).to_have_text("sim chase camera")
+    page.wait_for_function("() => document.querySelector('#chase').naturalWidth === 480")
+    screenshot(page, "live-chase")
+    page.click("#stop-episode")
+    expect(page.locator("#episode-state")).to_have_text("stopped", timeout=1_000)
+    expect(page.locator("#chase-note")).to_have_text("chase camera · last picture")

@@ -113,13 +113,26 @@ def test_episodes_list_filters_by_state(
     expect(page).to_have_url(re.compile(rf"#/episodes/{finished['id']}/replay"))
 
 
-def test_results_table_from_finished_episodes(page: Page, finished: dict[str, Any]) -> None:
+def test_results_page_renders_the_services_table(
+    page: Page, service: LiveService, finished: dict[str, Any]
+) -> None:
+    with service.client() as client:
+        results = client.get("/api/results").json()
+    cell = next(
+        c for c in results["cells"] if c["course"] == "indoor-1" and c["method"] == "offline"
+    )
+    assert finished["id"] in cell["episode_ids"]
     page.goto("/#/results")
-    expect(page.locator("#results-source")).to_contain_text("no evaluation-results API")
+    expect(page.locator("#results-source")).to_contain_text("GET /api/results")
+    expect(page.locator("#results-source")).to_contain_text(f"{results['counted']} finished")
     table = page.locator("#results-table")
     expect(table).to_contain_text("indoor-1")
     row = table.locator('tr[data-method="offline"]')
-    expect(row).to_be_visible()
-    success = "100" if finished["success"] else "0"
-    assert success in row.inner_text().split()
+    expect(row).to_have_count(1)
+    for key, value in (
+        ("avg", f"{cell['avg_s']:.1f}"),
+        ("median", f"{cell['median_s']:.1f}"),
+        ("success", f"{cell['success_pct']:.0f}"),
+    ):
+        expect(row.locator(f'td[data-course="indoor-1"][data-key="{key}"]')).to_have_text(value)
     screenshot(page, "results")

@@ -49,32 +49,30 @@ function renderStopScope() {
   count.className = `pill ${shell.active.length ? "warn" : "muted"}`;
 }
 
-/** STOP: every targeted episode gets POST …/stop at once (REST: works with the socket down). */
+function stopped(episode, kind, t0) {
+  const ms = Math.round(performance.now() - t0);
+  toast(`${kind === "estop" ? "E-stopped" : "Stopped"} ${episode.id.slice(0, 8)} (${ms} ms): ${episode.state}`, "ok");
+  for (const listener of shell.stopListeners) listener(episode);
+}
+
+/** STOP: the episode in view gets POST …/stop (or …/estop); anywhere else POST /api/stop-all
+ *  stops every running episode, as the service knows them (the page's list may be seconds old).
+ *  Both are REST calls, so they work with the socket down. */
 export async function stopNow(kind = "stop") {
-  let targets = stopTargets();
-  if (!targets.length) {
-    // The list may be a few seconds old: ask the service before saying nothing runs.
-    await refreshActive();
-    targets = stopTargets();
-  }
-  if (!targets.length) {
-    toast("Nothing is running.");
-    return;
-  }
   const t0 = performance.now();
-  const results = await Promise.allSettled(targets.map((id) => control(id, kind)));
-  results.forEach((result, i) => {
-    const id = targets[i];
-    if (result.status === "fulfilled") {
-      const ms = Math.round(performance.now() - t0);
-      toast(`${kind === "estop" ? "E-stopped" : "Stopped"} ${id.slice(0, 8)} (${ms} ms): ${result.value.state}`, "ok");
-      for (const listener of shell.stopListeners) listener(result.value);
-    } else if (result.reason.status === 409) {
-      toast(`${id.slice(0, 8)}: ${result.reason.message}`);
+  const focused = shell.focus && ACTIVE.has(shell.focus.state) ? shell.focus.id : null;
+  try {
+    if (focused) {
+      stopped(await control(focused, kind), kind, t0);
     } else {
-      toast(`STOP ${id.slice(0, 8)} failed: ${result.reason.message}`, "bad");
+      const result = await api("/api/stop-all", { method: "POST" });
+      if (!result.stopped.length) toast("Nothing is running.");
+      for (const episode of result.stopped) stopped(episode, "stop", t0);
     }
-  });
+  } catch (exc) {
+    if (focused && exc.status === 409) toast(`${focused.slice(0, 8)}: ${exc.message}`);
+    else toast(`STOP${focused ? ` ${focused.slice(0, 8)}` : ""} failed: ${exc.message}`, "bad");
+  }
   refreshActive();
 }
 

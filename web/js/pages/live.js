@@ -12,6 +12,8 @@ import { ACTIVE, MAGNITUDES, SKILLS, TERMINAL, badge, fmtNum, fmtS, h, progressW
 
 const LOG_LINES = 200;
 const POLL_WHILE_DOWN_MS = 2000;
+const CHASE_MS = 500; // the service renders at most 2 a second per episode and caches
+const CHASE_RETRY_MS = 2000;
 
 function panel(title, body, extra = null, cls = "") {
   return h("section", { class: `panel ${cls}` }, h("header", {}, h("h2", {}, title), h("span", { class: "grow" }), extra), body);
@@ -297,14 +299,38 @@ export function mount(view, route) {
       st.decision = { step: last.index, progress: last.progress, skill: last.skill };
       setReasoning(last.index, last.reasoning);
     }
+    applyCurrent(msg.current);
     renderEpisode();
     renderModelStats();
     renderNow();
     loadCourse(e);
-    log(`snapshot: ${e.state}, ${(e.steps || []).length} steps`);
-    if (ACTIVE.has(e.state) && !st.thinking && !st.current && (e.steps || []).length === e.step_count && !st.reply) {
-      setReasoning(null, `Joined during step ${e.step_count}: its reply shows once the step is recorded.`, true);
+    pollChase();
+    log(`snapshot: ${e.state}, ${(e.steps || []).length} steps${msg.current ? `, step ${msg.current.step} ${msg.current.phase.replace("_", " ")}` : ""}`);
+  }
+
+  /** The step in flight as the service reports it (snapshot or poll): shown at once. */
+  function applyCurrent(cur) {
+    if (!cur || (st.reply && st.reply.step > cur.step)) return;
+    if (cur.reply) {
+      st.thinking = null;
+      st.reply = { step: cur.step, ...cur.reply };
+      setReasoning(cur.step, cur.reply.reasoning || (cur.reply.raw || []).join("\n"));
+    } else if (cur.phase === "deciding") {
+      st.thinking = { step: cur.step, model: cur.model || cur.method };
+      setReasoning(cur.step, `Asking ${cur.model || cur.method}…`, true);
     }
+    if (cur.decision) st.decision = { step: cur.step, ...cur.decision };
+    const skill = cur.skill && !cur.skill.finished ? cur.skill : null;
+    if (skill) {
+      st.current = { index: cur.step, skill: skill.skill, magnitude: skill.magnitude, duration: skill.duration, t0: performance.now() - skill.elapsed_s * 1000 };
+      timeline.setCurrent(cur.step, skill.skill, skill.magnitude, skill.duration);
+    } else if (cur.decision) {
+      st.current = { index: cur.step, skill: cur.decision.skill, magnitude: cur.decision.magnitude, duration: 0, t0: 0 };
+      timeline.setCurrent(cur.step, cur.decision.skill, cur.decision.magnitude, 0);
+    } else {
+      timeline.setCurrent(cur.step);
+    }
+    if (cur.pending && st.episode) st.episode.pending = cur.pending;
   }
 
   function onEvent(evt) {
@@ -315,6 +341,7 @@ export function mount(view, route) {
         log(`state → ${evt.state}${evt.reason ? ` (${evt.reason})` : ""}`);
         if (TERMINAL.has(evt.state)) refresh();
         renderEpisode();
+        pollChase();
         break;
       case "model_request":
         st.thinking = { step: evt.step, model: evt.model || evt.method };
@@ -417,12 +444,16 @@ export function mount(view, route) {
   }
 
   async function refresh() {
+    // Only the steps this page has not seen: the service sends those after step `since`.
+    const since = st.steps.size ? Math.max(...st.steps.keys()) : -1;
     try {
-      const e = await api(`/api/episodes/${encodeURIComponent(id)}`);
+      const e = await api(`/api/episodes/${encodeURIComponent(id)}?since=${since}`);
       if (!alive) return;
       st.episode = e;
-      for (const s of e.steps || []) if (!st.steps.has(s.index) || st.steps.get(s.index).ended_at !== s.ended_at) addStep(s);
+      for (const s of e.steps || []) addStep(s);
+      if (st.linkState !== "open") applyCurrent(e.current);
       renderEpisode();
+      renderNow();
       loadCourse(e);
     } catch (exc) {
       if (exc.status === 404) onLinkStatus("gone", exc.message);
@@ -513,27 +544,55 @@ export function mount(view, route) {
   const unStop = onStop(apply);
 
   // ------------------------------------------------------------ chase view
+  // A sim episode's chase camera (GET /api/episodes/{id}/chase, when the API offers it) takes
+  // the follow view's place; the next picture is asked for once the previous one has arrived,
+  // and a failed one (the sim is starting, or has ended) keeps the last picture on screen.
   let chaseTimer = 0;
+  let chaseUrl = null;
+  let chaseBusy = false;
+  let chaseShown = null; // object URL of the picture on screen
+  async function pollChase() {
+    if (!alive || !chaseUrl || chaseBusy || chaseTimer || !st.episode) return;
+    if (st.episode.backend !== "sim") {
+      chaseNote.textContent = "follow view (the chase camera is sim only)";
+      return;
+    }
+    if (!ACTIVE.has(st.episode.state)) {
+      chaseNote.textContent = chaseShown ? "chase camera · last picture" : "follow view";
+      return;
+    }
+    chaseBusy = true;
+    let delay = CHASE_MS;
+    try {
+      const response = await fetch(chaseUrl, { cache: "no-store" });
+      if (!response.ok) throw new Error(`HTTP ${response.status}`);
+      const picture = URL.createObjectURL(await response.blob());
+      if (!alive) return URL.revokeObjectURL(picture);
+      if (chaseShown) URL.revokeObjectURL(chaseShown);
+      chaseShown = picture;
+      chaseImg.src = picture;
+      chaseImg.classList.remove("hidden");
+      followCanvas.classList.add("hidden");
+      chaseNote.textContent = "sim chase camera";
+    } catch {
+      delay = CHASE_RETRY_MS;
+    } finally {
+      chaseBusy = false;
+    }
+    if (alive) chaseTimer = setTimeout(() => {
+      chaseTimer = 0;
+      pollChase();
+    }, delay);
+  }
   servicePaths().then((paths) => {
-    const path = paths.find((p) => p.startsWith("/api/episodes/{") && /chase/.test(p));
-    if (!path || !alive) {
+    const path = paths.find((p) => p.startsWith("/api/episodes/{") && p.endsWith("/chase"));
+    if (!alive) return;
+    if (!path) {
       chaseNote.textContent = "follow view (no chase camera in the API)";
       return;
     }
-    const url = path.replace(/\{[^}]+\}/, encodeURIComponent(id));
-    followCanvas.classList.add("hidden");
-    chaseImg.classList.remove("hidden");
-    chaseNote.textContent = "sim chase camera";
-    const tick = () => {
-      if (!alive) return;
-      if (st.episode && ACTIVE.has(st.episode.state)) chaseImg.src = `${url}?t=${Date.now()}`;
-      chaseTimer = setTimeout(tick, 500);
-    };
-    chaseImg.onerror = () => {
-      chaseImg.classList.add("hidden");
-      followCanvas.classList.remove("hidden");
-    };
-    tick();
+    chaseUrl = path.replace(/\{[^}]+\}/, encodeURIComponent(id));
+    pollChase();
   });
 
   // ------------------------------------------------------------ go
@@ -556,6 +615,7 @@ export function mount(view, route) {
     stopPolling();
     clearInterval(ticker);
     clearTimeout(chaseTimer);
+    if (chaseShown) URL.revokeObjectURL(chaseShown);
     clearTimeout(confirmTimer);
     unStop();
     delete window.vlmpc.live;

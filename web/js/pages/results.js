@@ -1,14 +1,11 @@
 // Results: the paper's Table 1 (average and median time to reach the goal, success %, per course
-// and method) and charts. The service has no evaluation-results endpoint yet, so the table is
-// computed here from finished episodes, grouped by course × method; the page says so.
-// Time per trial follows the paper: a failed trial counts as the full budget.
+// and method) and charts, as the service computes them (GET /api/results, over the finished
+// episodes in its database; a failed trial counts as its budget), with the paper's own figures
+// under ours where the course and method are the paper's. Nothing is computed here.
 
-import { api, servicePaths } from "../api.js";
+import { api } from "../api.js";
 import { h } from "../util.js";
 
-const COUNTED = new Set(["succeeded", "timed_out", "failed"]);
-const PAGE = 500;
-const MAX_EPISODES = 5000;
 const METHOD_ORDER = ["random", "no-history", "no-multistep", "vlm-pc", "vlm-pc+ic", "offline"];
 const PALETTE = ["#8891a3", "#b48cff", "#f5a524", "#4cc2ff", "#3ecf8e", "#ff7a59", "#2bb3a3", "#e5e58a"];
 const SVG = "http://www.w3.org/2000/svg";
@@ -20,51 +17,27 @@ function s(tag, attrs = {}, ...children) {
   return el;
 }
 
-function median(values) {
-  const v = [...values].sort((a, b) => a - b);
-  if (!v.length) return null;
-  const mid = Math.floor(v.length / 2);
-  return v.length % 2 ? v[mid] : (v[mid - 1] + v[mid]) / 2;
-}
-
 function methodRank(m) {
   const i = METHOD_ORDER.indexOf(m);
   return i < 0 ? METHOD_ORDER.length : i;
 }
 
-/** {courses, methods, cells: Map("course|method" -> stats), excluded} from episodes. */
-export function summarise(episodes) {
-  const groups = new Map();
-  let excluded = 0;
-  for (const e of episodes) {
-    if (!COUNTED.has(e.state)) {
-      if (!["created", "running", "paused"].includes(e.state)) excluded += 1;
-      continue;
-    }
-    const where = e.course || e.location || e.backend;
-    const method = e.model && e.method !== "offline" && e.method !== "random" ? `${e.method} · ${e.model}` : e.method;
-    const key = `${where}|${method}`;
-    if (!groups.has(key)) groups.set(key, { where, method, times: [], successes: 0, n: 0 });
-    const g = groups.get(key);
-    g.n += 1;
-    if (e.success) g.successes += 1;
-    g.times.push(e.success ? e.skill_seconds : e.budget_s);
-  }
+/** The service's cells as {courses, methods (row labels), cells: Map("course|row" -> cell)}. */
+export function arrange(data) {
+  const budgets = new Set(data.cells.map((c) => c.budget_s));
+  const rowOf = (c) => (budgets.size > 1 ? `${c.label} · ${c.budget_s} s` : c.label);
   const cells = new Map();
-  for (const [key, g] of groups) {
-    cells.set(key, {
-      ...g,
-      avg: g.times.reduce((a, b) => a + b, 0) / g.times.length,
-      median: median(g.times),
-      success: (100 * g.successes) / g.n,
-    });
+  const methodOf = new Map();
+  for (const c of data.cells) {
+    const row = rowOf(c);
+    methodOf.set(row, c.method);
+    cells.set(`${c.course}|${row}`, { ...c, avg: c.avg_s, median: c.median_s, success: c.success_pct });
   }
-  const courses = [...new Set([...groups.values()].map((g) => g.where))].sort();
-  const methods = [...new Set([...groups.values()].map((g) => g.method))].sort((a, b) => methodRank(a.split(" · ")[0]) - methodRank(b.split(" · ")[0]) || a.localeCompare(b));
-  return { courses, methods, cells, excluded };
+  const methods = [...methodOf.keys()].sort((a, b) => methodRank(methodOf.get(a)) - methodRank(methodOf.get(b)) || a.localeCompare(b));
+  return { courses: data.courses, methods, methodOf, cells };
 }
 
-function table({ courses, methods, cells }) {
+function table({ courses, methods, methodOf, cells }, paperTrials) {
   const best = new Map();
   for (const c of courses) {
     const col = methods.map((m) => cells.get(`${c}|${m}`)).filter(Boolean);
@@ -76,18 +49,33 @@ function table({ courses, methods, cells }) {
     const x = cells.get(`${c}|${m}`);
     if (!x) return h("td", { class: `num faint${k === "avg" ? " group" : ""}` }, "—");
     const isBest = x[k] === best.get(`${c}|${k}`) && methods.length > 1;
-    return h("td", { class: `num${isBest ? " best" : ""}${k === "avg" ? " group" : ""}`, title: `${x.n} trials, ${x.successes} succeeded` }, fmt(x[k]));
+    const times = x.times.map((t) => t.toFixed(1)).join(", ");
+    return h("td", { class: `num${isBest ? " best" : ""}${k === "avg" ? " group" : ""}`, dataset: { course: c, key: k }, title: `${x.n} trials, ${x.successes} succeeded; times ${times} s` }, fmt(x[k]));
   };
-  return h("table", { class: "results-table", id: "results-table" },
-    h("thead", {},
-      h("tr", {}, h("th", { rowspan: 2 }, "Method"), courses.map((c) => h("th", { colspan: 4, class: "group" }, c))),
-      h("tr", {}, courses.map(() => [h("th", { class: "group" }, "Avg (s) ↓"), h("th", {}, "Median (s) ↓"), h("th", {}, "Success (%)"), h("th", {}, "n")]))),
-    h("tbody", {}, methods.map((m) => h("tr", { dataset: { method: m } }, h("td", {}, m), courses.map((c) => [
+  const paperCell = (c, m, k) => {
+    const p = cells.get(`${c}|${m}`)?.paper;
+    return h("td", { class: `num faint${k === "avg_s" ? " group" : ""}` }, p ? p[k].toFixed(k === "success_pct" ? 0 : 1) : "—");
+  };
+  const rows = [];
+  for (const m of methods) {
+    rows.push(h("tr", { dataset: { method: methodOf.get(m), row: m } }, h("td", {}, m), courses.map((c) => [
       cell(c, m, "avg", (v) => v.toFixed(1)),
       cell(c, m, "median", (v) => v.toFixed(1)),
       cell(c, m, "success", (v) => v.toFixed(0)),
       h("td", { class: "num faint" }, cells.get(`${c}|${m}`)?.n ?? ""),
-    ])))));
+    ])));
+    if (courses.some((c) => cells.get(`${c}|${m}`)?.paper)) {
+      rows.push(h("tr", { class: "paper-row", dataset: { paperFor: m } }, h("td", { class: "faint" }, "↳ paper (real Go1, GPT-4o)"), courses.map((c) => [
+        paperCell(c, m, "avg_s"), paperCell(c, m, "median_s"), paperCell(c, m, "success_pct"),
+        h("td", { class: "num faint" }, cells.get(`${c}|${m}`)?.paper ? paperTrials : ""),
+      ])));
+    }
+  }
+  return h("table", { class: "results-table", id: "results-table" },
+    h("thead", {},
+      h("tr", {}, h("th", { rowspan: 2 }, "Method"), courses.map((c) => h("th", { colspan: 4, class: "group" }, c))),
+      h("tr", {}, courses.map(() => [h("th", { class: "group" }, "Avg (s) ↓"), h("th", {}, "Median (s) ↓"), h("th", {}, "Success (%)"), h("th", {}, "n")]))),
+    h("tbody", {}, rows));
 }
 
 function barChart({ courses, methods, cells }, key, label, max) {
@@ -123,39 +111,31 @@ function chartLegend(methods) {
 
 export function mount(view) {
   let alive = true;
-  const banner = h("div", { class: "banner warn", id: "results-source" }, "Loading episodes…");
+  const banner = h("div", { class: "banner", id: "results-source" }, "Loading results…");
   const body = h("div", { id: "results-body" });
   view.append(h("div", { class: "page-head" }, h("h1", {}, "Results"), h("span", { class: "muted" }, "as the paper's Table 1: time to reach the goal (a failure counts as the full budget) and success rate")), banner, body);
 
   async function load() {
-    const paths = await servicePaths();
-    const evalPath = paths.find((p) => /^\/api\/(evaluations?|results)\b/.test(p));
-    const episodes = [];
-    for (let offset = 0; offset < MAX_EPISODES; offset += PAGE) {
-      const page = await api(`/api/episodes?limit=${PAGE}&offset=${offset}`);
-      episodes.push(...page.episodes);
-      if (page.episodes.length < PAGE) break;
-    }
+    const data = await api("/api/results");
     if (!alive) return;
-    const summary = summarise(episodes);
-    const counted = [...summary.cells.values()].reduce((a, c) => a + c.n, 0);
+    const summary = arrange(data);
+    banner.className = "banner";
     banner.replaceChildren(
-      h("strong", {}, "Computed from finished episodes, grouped by course × method. "),
-      evalPath
-        ? `The service offers ${evalPath}, which this page does not read yet. `
-        : "The service has no evaluation-results API yet, so these are all finished trials in the database, not a curated sweep. ",
-      `${counted} trials counted (succeeded, timed out, failed)${summary.excluded ? `; ${summary.excluded} stopped or interrupted left out` : ""}.`,
+      h("strong", {}, "From the service (GET /api/results). "),
+      `${data.counted} finished trials counted (succeeded, timed out, failed; a failure counts as its budget)`,
+      data.left_out ? `; ${data.left_out} stopped or interrupted left out` : "",
+      `. Under each method, the paper's figures (${data.paper.trials} real trials, ${data.paper.budget_s} s budget) where it ran that course.`,
     );
-    if (!summary.cells.size) {
+    if (!data.cells.length) {
       body.replaceChildren(h("div", { class: "panel" }, h("div", { class: "empty" }, "No finished trials yet. ", h("a", { href: "#/start" }, "Start one"), ".")));
       return;
     }
     body.replaceChildren(
-      h("section", { class: "panel" }, h("header", {}, h("h2", {}, "Per course and method")), h("div", { class: "body flush table-wrap" }, table(summary))),
+      h("section", { class: "panel" }, h("header", {}, h("h2", {}, "Per course and method")), h("div", { class: "body flush table-wrap" }, table(summary, data.paper.trials))),
       h("div", { class: "charts" },
         h("section", { class: "panel" }, h("header", {}, h("h2", {}, "Success (%)")), h("div", { class: "body" }, barChart(summary, "success", "success rate", 100)), chartLegend(summary.methods)),
         h("section", { class: "panel" }, h("header", {}, h("h2", {}, "Average time (s) ↓")), h("div", { class: "body" },
-          barChart(summary, "avg", "average time", Math.ceil(Math.max(10, ...[...summary.cells.values()].map((c) => c.avg)) / 20) * 20)), chartLegend(summary.methods))),
+          barChart(summary, "avg", "average time", Math.ceil(Math.max(10, ...data.cells.map((c) => c.avg_s)) / 20) * 20)), chartLegend(summary.methods))),
     );
   }
 
