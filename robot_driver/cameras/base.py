@@ -167,6 +167,8 @@ class Camera(abc.ABC):
             wall_time=time.time() if wall_time is None else wall_time,
             seq=self._seq,
         )
+        if self._error is not None:
+            return frame  # a lost stream stays lost: nothing after the loss is handed out
         self._frame = frame
         self._event().set()
         return frame
