@@ -109,3 +109,32 @@ async def test_mjpeg_snapshot_is_one_jpeg(tmp_path: Path) -> None:
     assert head.startswith(b"HTTP/1.1 200") and b"image/jpeg" in head
     decoded = cv2.imdecode(np.frombuffer(body, np.uint8), cv2.IMREAD_COLOR)
     assert decoded is not None and decoded.shape == (480, 640, 3)
+
+
+class _PushCamera(FolderCamera):
+    """A camera whose frames and loss the test pushes by hand (no thread)."""
+
+    async def start(self) -> None:
+        return None
+
+    async def close(self) -> None:
+        return None
+
+
+async def test_a_frame_that_came_with_the_loss_is_handed_out_nothing_after_it(
+    tmp_path: Path,
+) -> None:
+    camera = _PushCamera(tmp_path)
+    image = np.zeros((4, 4, 3), np.uint8)
+    first = camera._publish(image)
+    waiting = asyncio.create_task(camera.next_frame(within=2.0))
+    await asyncio.sleep(0)  # let the consumer wait before both arrive in one loop turn
+    camera._publish(image + 1)
+    camera._fail(CameraError("unplugged"))
+    camera._publish(image + 2)  # a source that keeps going after the loss is ignored
+    last = await waiting
+    assert (first.seq, last.seq) == (1, 2) and int(last.rgb[0, 0, 0]) == 1
+    with pytest.raises(CameraError, match="unplugged"):
+        await camera.next_frame(within=2.0)
+    with pytest.raises(CameraError, match="unplugged"):
+        camera.latest_nowait(max_age=60.0)
