@@ -47,6 +47,9 @@ class ServerSettings(BaseModel):
         default=True,
         description="Put the API token into index.html served to loopback clients only.",
     )
+    max_body_bytes: int = Field(
+        default=1 << 20, ge=1024, description="Larger request bodies are refused with 413."
+    )
 
 
 class RunnerSettings(BaseModel):

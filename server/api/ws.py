@@ -15,13 +15,15 @@ Commands: `{"type": "stop" | "estop" | "pause" | "resume" | "success"}`,
 or `{"type": "command_error", "command": ..., "status": 409, "detail": "..."}`.
 
 Close codes: 4404 unknown episode, 4401 wrong token, 1013 the client fell too far behind
-(reconnect for a new snapshot), 1000 episode ended.
+(reconnect for a new snapshot), 1003 a binary message and 1007 a message that is not a JSON
+object (that socket only), 1000 episode ended.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import json
 import logging
 from typing import Any
 
@@ -44,6 +46,8 @@ router = APIRouter()
 
 CLOSE_NORMAL = 1000
 CLOSE_TRY_AGAIN = 1013
+CLOSE_UNSUPPORTED = 1003
+CLOSE_INVALID = 1007
 ACK_GRACE_S = 2.0
 SIMPLE_COMMANDS = ("stop", "estop", "pause", "resume", "success")
 
@@ -122,7 +126,9 @@ async def _receive_commands(
 ) -> None:
     while True:
         idle.set()
-        message = await websocket.receive_json()
+        message = await _receive_object(websocket)
+        if message is None:
+            return
         idle.clear()
         command = message.get("type") if isinstance(message, dict) else None
         if command == "auth":
@@ -149,6 +155,26 @@ async def _receive_commands(
             await websocket.close(code=ws_close_code(exc), reason="internal error")
             raise
         await websocket.send_json({"type": "ack", "command": command})
+
+
+async def _receive_object(websocket: WebSocket) -> dict[str, Any] | None:
+    """The next command as a JSON object; anything else closes this socket (only) with the
+    reason (1003 binary, 1007 not a JSON object) and returns None."""
+    raw = await websocket.receive()
+    if raw["type"] == "websocket.disconnect":
+        raise WebSocketDisconnect(raw.get("code", 1000))
+    text = raw.get("text")
+    if text is None:
+        await websocket.close(code=CLOSE_UNSUPPORTED, reason="commands are JSON text messages")
+        return None
+    try:
+        message = json.loads(text)
+    except ValueError:
+        message = None
+    if not isinstance(message, dict):
+        await websocket.close(code=CLOSE_INVALID, reason="a command must be a JSON object")
+        return None
+    return message
 
 
 async def _apply(svc: Services, episode_id: str, command: Any, message: dict[str, Any]) -> None:
