@@ -16,7 +16,6 @@ from fastapi.middleware.cors import CORSMiddleware
 
 from server.api import chase, control_all, episodes, errors, meta, results, static, ws
 from server.api.limits import BodyLimit
-from server.api.limits import BodyLimit
 from server.api.services import Services, load_or_create_token
 from server.backends import BackendRegistry, default_backends
 from server.db.engine import is_sqlite, make_engine, make_sessionmaker
@@ -92,7 +91,6 @@ def create_app(
             allow_headers=["Authorization", "Content-Type"],
         )
     errors.install(app)
-    app.add_middleware(BodyLimit, max_bytes=settings.server.max_body_bytes)
     app.add_middleware(BodyLimit, max_bytes=settings.server.max_body_bytes)
     app.include_router(episodes.router)
     app.include_router(chase.router)
