@@ -33,6 +33,8 @@ _SCORE_MIN, _SCORE_MAX, _SEEN_OBSTACLE, _SEEN_FLOOR = -4, 6, 3, 1
 _WALL = np.float32(1e4)
 _UNREACHABLE = 1e3
 _UNSET = 1e9
+#: round the toy's estimated place, what is not a wall is the toy itself (it blocks nothing)
+_TOY_RADIUS = 0.2
 #: relaxation rounds at most (each scans the window four ways; a few usually converge)
 _MAX_ROUNDS = 16
 
@@ -186,6 +188,9 @@ class LocalMap:
         if goal is not None:
             reach = s.goal_radius + s.camera_forward
             goal_zone = np.hypot(gx - goal[0], gy - goal[1]) <= reach
+        if goal is not None:
+            toy = np.hypot(gx - goal[0], gy - goal[1]) <= _TOY_RADIUS
+            label[toy & (label != CellKind.BLOCKED)] = CellKind.FREE
         radius = max(1, round(s.corridor_half_width / cell) - (1 if squeeze else 0))
         blocked = (label == CellKind.BLOCKED).astype(np.uint8)
         grown = cv2.dilate(blocked, _disc(radius)).astype(bool) & ~goal_zone

@@ -84,6 +84,8 @@ def update_map(
     local_map.set_disc(fx, fy, FELT_RADIUS, kind)
 
 
+#: a move the map says ends sooner than this would not be progress: not offered
+MIN_MOVE = 0.15
 #: Backward is for when no other option moves the body this far (boxed in, or under a dead end)
 BOXED_IN = 0.3
 #: crawled this far with crawlable cells along the body: it is under an overhang
@@ -165,12 +167,12 @@ class Navigator:
             top = int(crossed[crossed != CellKind.BLOCKED].max(initial=CellKind.FREE))
             hardest = CellKind(top) if top in (CellKind.CLIMB, CellKind.CRAWL) else hardest
         travelled = float(samples[stop - 1]) if stop else 0.0
-        if goal is not None and sign > 0 and stop:
-            ahead = samples[:stop] + self.s.camera_forward
+        if goal is not None and sign > 0:
+            ahead = np.r_[0.0, samples[:stop]] + self.s.camera_forward
             gap = np.hypot(x + ahead * c - goal[0], y + ahead * s - goal[1])
             hit = np.flatnonzero(gap <= self.s.goal_radius)
             if hit.size:
-                d = float(samples[hit[0]])
+                d = float(ahead[hit[0]] - self.s.camera_forward)
                 return duration * d / abs(distance), d, 0.0, True, hardest
         end_x, end_y = x + sign * travelled * c, y + sign * travelled * s
         left = field.at(end_x, end_y)
@@ -266,12 +268,13 @@ class Navigator:
         seconds, travelled, left, reached, crosses = self.simulate(
             field, pose, skill, magnitude, goal
         )
-        if not math.isfinite(left):
-            return None
-        if skill is Skill.CLIMB and crosses is not CellKind.CLIMB:
-            return None
-        if skill is Skill.CRAWL and crosses is not CellKind.CRAWL:
-            return None
+        if not reached:
+            if not math.isfinite(left) or (skill is not Skill.BACKWARD and travelled < MIN_MOVE):
+                return None
+            if skill is Skill.CLIMB and crosses is not CellKind.CLIMB:
+                return None
+            if skill is Skill.CRAWL and crosses is not CellKind.CRAWL:
+                return None
         score = before + seconds + left / PACE
         return Option(
             skill, magnitude, score, (skill, magnitude), travelled, left, reached, crosses

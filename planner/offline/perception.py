@@ -241,20 +241,38 @@ class Perception:
             self._sweep(float(h), corridor, grid)
             for h, corridor in zip(self.headings, self._corridors, strict=True)
         )
-        floor = np.bincount(flat[np.abs(up) <= s.ground_tolerance], minlength=cells) > 0
-        labels = self._label_cells(grid, floor)
+        on_floor = np.abs(up) <= s.ground_tolerance
+        floor = np.bincount(flat[on_floor], minlength=cells) > 0
+        lowest = grid.bottom.copy()
+        np.minimum.at(lowest, flat[on_floor], up[on_floor])
+        highest = grid.top.copy()
+        np.maximum.at(highest, flat[on_floor], up[on_floor])
+        labels = self._label_cells(grid, floor, lowest, highest)
         return Scene(paths=paths, goal=goal, has_depth=True, obscured=obscured, cells=labels)
 
-    def _label_cells(self, grid: _Grid, floor: npt.NDArray[np.bool_]) -> CellLabels:
+    def _label_cells(
+        self,
+        grid: _Grid,
+        floor: npt.NDArray[np.bool_],
+        lowest: FloatArray,
+        highest: FloatArray,
+    ) -> CellLabels:
         """Per cell: bare floor or a flat surface (a ramp, a step's top) is free; a face no
         taller than a climbable step is climbable; a face or underside high enough to crawl
-        under is crawlable; any other face blocks. Cells with neither are left unknown."""
+        under is crawlable; any other face blocks. Cells with neither are left unknown.
+
+        A surface is flat within the cell, floor points included (`lowest`, `highest`: over
+        floor and obstacle points), and rises from the next cell nearer the camera by no more
+        than a ramp does: a step's rounded edge split over two cells is still a face."""
         s = self.settings
         kind = np.zeros(grid.seen.shape, dtype=np.uint8)
         kind[floor] = CellKind.FREE
         occ = grid.occupied
-        spread = grid.top - grid.bottom
-        surface = occ & (spread <= _RAMP_SPREAD)
+        spread = grid.top - np.minimum(grid.bottom, lowest)
+        nearer = np.full(highest.shape, -np.inf, dtype=np.float32)
+        nearer[self._ny :] = highest[: -self._ny]
+        rise = grid.bottom - nearer
+        surface = occ & (spread <= _RAMP_SPREAD) & ~(np.isfinite(nearer) & (rise > _RAMP_STEP))
         kind[surface] = CellKind.FREE
         kind[surface & (grid.bottom >= s.crawl_clearance)] = CellKind.CRAWL
         face = occ & ~surface
