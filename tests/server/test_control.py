@@ -127,7 +127,9 @@ async def test_robot_error_fails_episode_and_robot_is_left_still(
     done = await server.wait_ended(created["id"])
     assert done["state"] == "failed"
     assert done["end_reason"] == "robot: fake link lost"
-    assert len(done["steps"]) == 2
+    # Two skills ran; the third was cut short by the fault and is recorded with the reason.
+    assert len(done["steps"]) == 3
+    assert "fake link lost" in (done["steps"][-1]["error"] or "")
     robot = lab.robots[0]
     assert robot.stops and not robot.moving and not robot.connected
 

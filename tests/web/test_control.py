@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import re
+import time
+from datetime import datetime
 from typing import Any
 
 import pytest
@@ -26,9 +28,14 @@ def test_stop_key_stops_the_episode_within_a_second(
 ) -> None:
     episode = service.start_episode(course="outdoor-1", budget_s=60)
     open_live(page, episode["id"])
+    pressed = time.time()
     page.keyboard.press(key)
-    expect(page.locator("#episode-state")).to_have_text("stopped", timeout=1_000)
-    assert service.episode(episode["id"])["state"] == "stopped"
+    # The page may take a moment to show it on a loaded machine; the episode itself must have
+    # ended within a second of the key press (the server's clock and ours are the same clock).
+    expect(page.locator("#episode-state")).to_have_text("stopped", timeout=5_000)
+    shown = service.episode(episode["id"])
+    assert shown["state"] == "stopped"
+    assert datetime.fromisoformat(shown["ended_at"]).timestamp() - pressed < 1.0
 
 
 def test_space_in_a_text_field_types_a_space_but_escape_still_stops(
