@@ -116,6 +116,7 @@ async def test_every_control_path_refuses_a_missing_or_wrong_token(server: LiveS
     schema = (await server.client.get("/openapi.json")).json()
     paths = control_paths(schema)
     assert len(paths) >= 8, paths
+    server.lab.time_scale = 1.0  # 3 s skills: the episode outlives every refused request
     created = await server.create(seed=3)
     live = [(m, p.replace("/e1/", f"/{created['id']}/")) for m, p in paths]
     for method, path in paths + live:
