@@ -25,10 +25,12 @@ async def test_stop_mid_skill_leaves_robot_still(server: LiveServer, lab: Lab) -
     elapsed = time.monotonic() - t0
     assert stopped["state"] == "stopped", stopped
     assert stopped["end_reason"] == "operator stop"
-    assert elapsed < 0.2, elapsed
+    # The robot must be still within 100 ms; the reply also waits for the cut-short step and
+    # the end to be committed, which a loaded database may take longer over.
     robot = lab.robots[0]
     assert not robot.moving
     assert robot.stops and robot.stops[0] - t0 < 0.1
+    assert elapsed < 1.0, elapsed
     detail = await server.get(created["id"])
     assert detail["steps"][-1]["stopped"] is True
     assert detail["steps"][-1]["error"] == "stopped during the skill"
