@@ -30,13 +30,15 @@ from planner.offline.settings import OfflineSettings
 _SCORE_MIN, _SCORE_MAX, _SEEN_OBSTACLE, _SEEN_FLOOR = -4, 6, 3, 1
 #: cost of a cell nothing can pass (finite, so cumulative sums stay exact in float64), the
 #: path cost (cells) from which a cell counts as unreachable, and the start value of the others
-_WALL = np.float32(1e4)
-_UNREACHABLE = 1e3
+_WALL = np.float32(2e3)
+_UNREACHABLE = 1.5e3
 _UNSET = 1e9
 #: round the toy's estimated place, what is not a wall is the toy itself (it blocks nothing)
 _TOY_RADIUS = 0.2
 #: relaxation rounds at most (each scans the window four ways; a few usually converge)
 _MAX_ROUNDS = 16
+#: a round that lowers no cost by more than this (cells) has converged
+_SETTLED = 0.01
 
 
 def _disc(radius_cells: int) -> npt.NDArray[np.uint8]:
@@ -226,30 +228,21 @@ class LocalMap:
 
 
 @functools.cache
-def _diagonals(n: int) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
-    """Flat indices of an n x n grid's diagonals and anti-diagonals, one per row of a
-    (2n - 1, n) array; the short rows are padded with index n * n (a cell nothing passes)."""
+def _lines(n: int) -> tuple[npt.NDArray[np.intp], ...]:
+    """Flat indices of an n x n grid's rows, columns, diagonals and anti-diagonals, one line
+    per row of each table; short diagonals are padded at the end with index n * n (a cell
+    nothing passes, appended to the grid)."""
+    grid = np.arange(n * n, dtype=np.intp).reshape(n, n)
+    tables = [grid, np.ascontiguousarray(grid.T)]
     rows = np.arange(n)
-    out = []
     for flip in (False, True):
         table = np.full((2 * n - 1, n), n * n, dtype=np.intp)
         for k in range(-(n - 1), n):
             i = rows[max(0, -k) : n - max(0, k)]
             j = i + k
             table[k + n - 1, : i.size] = i * n + (n - 1 - j if flip else j)
-        out.append(table)
-    return out[0], out[1]
-
-
-def _scan(d: npt.NDArray[np.float64], c: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """Along axis 1, both ways: d[k] = min over j of d[j] + the costs of the cells from j
-    (exclusive) to k (inclusive), as running minima of d minus the cumulative cost."""
-    total = np.cumsum(c, axis=1)
-    d = np.minimum(d, np.minimum.accumulate(d - total, axis=1) + total)
-    flipped_c, flipped_d = c[:, ::-1], d[:, ::-1]
-    total = np.cumsum(flipped_c, axis=1)
-    scanned = np.minimum.accumulate(flipped_d - total, axis=1) + total
-    return np.minimum(flipped_d, scanned)[:, ::-1]
+        tables.append(table)
+    return tuple(tables)
 
 
 def _relax(
@@ -257,23 +250,28 @@ def _relax(
 ) -> npt.NDArray[np.float32]:
     """Cheapest path costs in cells: to_go[i] = min(to_go[i], step * cost[i] + to_go[j]) over
     the 8 neighbours j, to a fixed point. Each round scans rows, columns and both diagonals
-    both ways (a scan carries a cost along a whole line at once), so a path needs about one
-    round per bend rather than one per cell."""
+    both ways; a scan carries a cost along a whole line at once (d[k] = min over j of d[j] +
+    the costs from j to k: a running minimum of d minus the cumulative cost), so a path needs
+    about one round per bend rather than one per cell."""
     n = to_go.shape[0]
-    d = np.minimum(to_go.astype(np.float64), _UNSET)
-    c = cost.astype(np.float64)
-    padded_c = np.asarray(np.append(c.reshape(-1) * math.sqrt(2.0), _WALL), dtype=np.float64)
-    diagonals = _diagonals(n)
+    flat = np.append(np.minimum(to_go, _UNSET).reshape(-1), _UNSET).astype(np.float64)
+    base = np.append(cost.reshape(-1), _WALL).astype(np.float64)
+    scans = []
+    for k, table in enumerate(_lines(n)):
+        step = base[table] * (1.0 if k < 2 else math.sqrt(2.0))
+        scans.append((table, np.cumsum(step, axis=1), np.cumsum(step[:, ::-1], axis=1)))
     for _ in range(_MAX_ROUNDS):
-        before = d.copy()
-        d = _scan(d, c)
-        d = _scan(d.T, c.T).T
-        for table in diagonals:
-            flat = np.asarray(np.append(d.reshape(-1), _UNSET), dtype=np.float64)
-            flat[table] = _scan(flat[table], padded_c[table])
-            d = flat[:-1].reshape(n, n)
-        if np.allclose(d, before, rtol=0.0, atol=1e-6):
+        before = flat.copy()
+        for table, ahead, back in scans:
+            line = flat[table]
+            line = np.minimum(line, np.minimum.accumulate(line - ahead, axis=1) + ahead)
+            line = line[:, ::-1]
+            line = np.minimum(line, np.minimum.accumulate(line - back, axis=1) + back)
+            flat[table] = line[:, ::-1]
+            flat[-1] = _UNSET
+        if not (flat < before - _SETTLED).any():
             break
+    d = flat[:-1].reshape(n, n)
     out = d.astype(np.float32)
     out[d >= _UNREACHABLE] = np.inf
     return out
