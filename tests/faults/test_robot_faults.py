@@ -76,8 +76,10 @@ async def test_corrupted_packets_are_dropped_and_counted_and_control_continues(
     corrupted = counts["tx_corrupted"]
     assert 0.15 < corrupted / (corrupted + counts["tx_ok"]) < 0.25
     # Every damaged packet is refused: a flipped bit fails the CRC (or the header check).
+    # The emulator keeps sending for a moment after the driver has closed its socket, so a few
+    # damaged packets may never reach the driver; none may pass it.
     refused = health.crc_errors + health.short_packets + health.foreign_packets
-    assert refused == pytest.approx(corrupted, abs=3)
+    assert corrupted - 15 <= refused <= corrupted + 3
     assert health.watchdog_trips == 0
 
 
@@ -98,6 +100,9 @@ async def test_camera_fault_mid_episode_stops_the_robot_and_fails_the_episode(
         last = emulator.last_command
     assert done["state"] == "failed"
     assert "robot: pattern:" in done["end_reason"] and reason in done["end_reason"]
-    assert [s["skill"] for s in done["steps"]] == ["Backward"]  # the one before the fault
+    # The skill in flight when the camera failed was cut short and recorded with the reason.
+    (cut,) = done["steps"]
+    assert cut["skill"] == "Backward" and reason in cut["error"] and cut["stopped"]
+    assert cut["wall_seconds"] < cut["applied"]["duration"]
     assert lab.go1_robots[-1].driver.moving is False
     assert last is not None and last.cmd.velocity == (0.0, 0.0) and last.cmd.yaw_speed == 0.0
