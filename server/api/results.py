@@ -102,19 +102,7 @@ def records_of(episodes: list[Episode]) -> list[TrialRecord]:
     records = []
     for index, e in enumerate(episodes):
         trial = Trial(_where(e), Arm(e.method, e.model, e.history), index, e.seed or 0, e.budget_s)
-        records.append(
-            TrialRecord(
-                trial=trial,
-                episode_id=e.id,
-                state=e.state,
-                success=e.success,
-                skill_seconds=e.skill_seconds,
-                wall_seconds=e.wall_seconds,
-                model_seconds=e.model_seconds,
-                steps=e.step_count,
-                end_reason=e.end_reason,
-            )
-        )
+        records.append(TrialRecord.of_episode(trial, e))
     return records
 
 

@@ -81,6 +81,22 @@ class TrialRecord:
     call_latencies: list[float] = field(default_factory=list)
     path: list[StepPoint] = field(default_factory=list)
 
+    @classmethod
+    def of_episode(cls, trial: Trial, episode: Episode, **details: Any) -> TrialRecord:
+        """The record of a finished episode; `details` are the optional per-step figures."""
+        return cls(
+            trial=trial,
+            episode_id=episode.id,
+            state=episode.state,
+            success=episode.success,
+            skill_seconds=episode.skill_seconds,
+            wall_seconds=episode.wall_seconds,
+            model_seconds=episode.model_seconds,
+            steps=episode.step_count,
+            end_reason=episode.end_reason,
+            **details,
+        )
+
     @property
     def time_s(self) -> float:
         """The paper's time: executed skill seconds on success, the budget on failure."""
@@ -167,16 +183,9 @@ def _record(trial: Trial, episode: Episode, latencies: list[float]) -> TrialReco
                 step.error,
             )
         )
-    return TrialRecord(
-        trial=trial,
-        episode_id=episode.id,
-        state=episode.state,
-        success=episode.success,
-        skill_seconds=episode.skill_seconds,
-        wall_seconds=episode.wall_seconds,
-        model_seconds=episode.model_seconds,
-        steps=episode.step_count,
-        end_reason=episode.end_reason,
+    return TrialRecord.of_episode(
+        trial,
+        episode,
         usage=usage,
         decide_seconds=decide,
         call_latencies=latencies if episode.model else [],
