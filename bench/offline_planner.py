@@ -3,14 +3,17 @@
 Synthetic head-camera frames (free path, wall, step, bench, toy; see tests/offline/synthetic.py)
 are fed to one planner in turn, with a moving pose so the progress tracker and strategy memory
 do their full work. Prints p50/p99/max per resolution and one JSON object on the last line.
+`--sim COURSE` also replays a MuJoCo episode of that course (320x240 head frames, the map
+filling as it goes).
 Aim (issue 6): p99 <= 20 ms at 320x240. Never fails on timing.
 
-    .venv/bin/python bench/offline_planner.py [--steps 300]
+    .venv/bin/python bench/offline_planner.py [--steps 300] [--sim indoor-1 ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import asyncio
 import json
 import statistics
 import sys
@@ -20,8 +23,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from planner.offline import OfflinePlanner
+from planner.skills import load_skill_table
 from tests.offline import synthetic as syn
-from vlmpc_types import Observation, Pose
+from vlmpc_types import ExecutionResult, Observation, Pose
 
 SCENES = {
     "free": [],
@@ -56,6 +60,10 @@ def run(width: int, height: int, steps: int) -> dict[str, float]:
         started = time.perf_counter()
         planner.decide_sync(observation)
         times.append((time.perf_counter() - started) * 1000)
+    return figures_of(times)
+
+
+def figures_of(times: list[float]) -> dict[str, float]:
     return {
         "p50_ms": round(percentile(times, 0.5), 3),
         "p99_ms": round(percentile(times, 0.99), 3),
@@ -64,11 +72,48 @@ def run(width: int, height: int, steps: int) -> dict[str, float]:
     }
 
 
+async def record(course: str, seed: int) -> list[tuple[Observation, ExecutionResult]]:
+    """One episode of the planner in the sim: each observation and the result that followed."""
+    from robot_driver.sim import SimRobot
+
+    table = load_skill_table("paper")
+    planner = OfflinePlanner()
+    steps: list[tuple[Observation, ExecutionResult]] = []
+    seconds = 0.0
+    async with SimRobot(course, seed=seed) as robot:
+        while seconds < 100.0:
+            observation = await robot.observe()
+            decision = planner.decide_sync(observation)
+            assert decision.skill is not None and decision.magnitude is not None
+            result = await robot.execute(table.command(decision.skill, decision.magnitude))
+            planner.observe_result(result)
+            steps.append((observation, result))
+            seconds += result.seconds
+            if result.goal_reached:
+                break
+    return steps
+
+
+def replay(steps: list[tuple[Observation, ExecutionResult]], rounds: int) -> dict[str, float]:
+    """Decision times over `rounds` replays of a recorded episode (same decisions each time)."""
+    planner = OfflinePlanner()
+    times = []
+    for _ in range(rounds):
+        planner.reset()
+        for observation, result in steps:
+            started = time.perf_counter()
+            planner.decide_sync(observation)
+            times.append((time.perf_counter() - started) * 1000)
+            planner.observe_result(result)
+    return figures_of(times)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--sim", action="append", default=[], help="also replay this course")
     args = parser.parse_args()
-    results = {}
+    results: dict[str, dict[str, float]] = {}
     for width, height in ((320, 240), (640, 480)):
         figures = run(width, height, args.steps)
         results[f"{width}x{height}"] = figures
@@ -76,6 +121,14 @@ def main() -> None:
             f"{width}x{height}: decide p50 {figures['p50_ms']:.2f} ms, "
             f"p99 {figures['p99_ms']:.2f} ms, max {figures['max_ms']:.2f} ms "
             f"over {args.steps} steps"
+        )
+    for course in args.sim:
+        steps = asyncio.run(record(course, 0))
+        figures = replay(steps, max(1, args.steps // len(steps)))
+        results[f"sim {course}"] = figures
+        print(
+            f"sim {course} seed 0 ({len(steps)} steps): decide p50 {figures['p50_ms']:.2f} ms, "
+            f"p99 {figures['p99_ms']:.2f} ms, max {figures['max_ms']:.2f} ms"
         )
     target = results["320x240"]["p99_ms"]
     print(f"p99 at 320x240 is {target / 20.0:.2f}x the 20 ms aim")
