@@ -6,7 +6,7 @@ policy and image detail. Prints images and estimated image tokens per policy, th
 text tokens, and the prompt tokens the server reported (the fake counts 85 per image and
 4 characters per text token). One JSON object on the last line.
 
-    .venv/bin/python -m bench.history_tokens [--steps 20]
+    .venv/bin/python bench/history_tokens.py [--steps 20]
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -21,10 +22,14 @@ from planner.clients import create_client
 from planner.factory import build_planner
 from planner.history import HistoryPolicy
 from planner.images import ImageSettings
-from tests.planner.fake_vlm import FakeVlmServer
-from tests.planner.frames import observation
 
-REPLIES = Path(__file__).resolve().parents[1] / "tests/planner/data/outdoor2.json"
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # the scripted server lives in the test suite
+
+from tests.planner.fake_vlm import FakeVlmServer  # noqa: E402
+from tests.planner.frames import observation  # noqa: E402
+
+REPLIES = ROOT / "tests/planner/data/outdoor2.json"
 POLICIES = ("full", "last-5", "last-3", "budget:20000", "budget:8000")
 DETAILS = ("auto", "low")
 
