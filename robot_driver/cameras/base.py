@@ -98,6 +98,11 @@ class Camera(abc.ABC):
         """Called once, in the event loop, when the camera fails (the error event)."""
         self._listeners.append(listener)
 
+    def remove_error_listener(self, listener: ErrorListener) -> None:
+        """Forget a listener added with `add_error_listener` (no error if it is gone)."""
+        if listener in self._listeners:
+            self._listeners.remove(listener)
+
     def latest_nowait(self, max_age: float = DEFAULT_MAX_AGE) -> Frame:
         """The newest frame if it is at most `max_age` seconds old; else a CameraError."""
         if self._error is not None:

@@ -4,9 +4,10 @@ The runner uses it exactly as it uses the sim: execute a skill, observe, stop. W
 emulator's address and an OpenCV camera on the emulator's MJPEG stream it is the `emulator`
 backend: the same driver code path, with no hardware.
 
-A skill is open-loop, but the robot never keeps moving blind: while it runs, the camera is
-watched, and a lost camera or one whose frames stop for longer than `frame_max_age` stops the
-robot at once and fails the skill with the camera's error.
+A skill is open-loop, but a camera that is lost while it runs (its error event) stops the robot
+at once and fails the skill with the camera's error. A camera that merely freezes is caught by
+the frame-age check at the next observation: a timer mid-skill would also fire on a busy event
+loop and stop healthy skills.
 """
 
 from __future__ import annotations
@@ -14,9 +15,10 @@ from __future__ import annotations
 import asyncio
 import logging
 import time
+from typing import Any
 
 from robot_driver.cameras.base import DEFAULT_MAX_AGE, Camera
-from robot_driver.errors import CameraError, NotConnectedError, StaleFrameError
+from robot_driver.errors import CameraError, NotConnectedError
 from robot_driver.go1.driver import Go1Driver
 from robot_driver.go1.settings import Go1Settings
 from robot_driver.robot import Robot, RobotState
@@ -72,33 +74,29 @@ class Go1Robot(Robot):
         return result
 
     async def _execute_watching(self, command: SkillCommand, camera: Camera) -> ExecutionResult:
-        """The skill and a camera watch race; a camera fault cancels the skill, which stops the
-        robot before the error propagates (so does the caller's cancellation)."""
-        skill = asyncio.create_task(self.driver.execute(command), name="go1-skill")
-        watch = asyncio.create_task(self._watch_camera(camera), name="go1-camera-watch")
-        try:
-            await asyncio.wait({skill, watch}, return_when=asyncio.FIRST_COMPLETED)
-        finally:
-            for task in (skill, watch):
-                task.cancel()
-            await asyncio.gather(skill, watch, return_exceptions=True)
-        error = None if watch.cancelled() else watch.exception()
-        if error is not None:
-            raise error
-        return skill.result()
+        """The skill races the camera's loss; a loss cancels the skill, which stops the robot
+        before the error propagates (so does the caller's cancellation)."""
+        lost: asyncio.Future[CameraError] = asyncio.get_running_loop().create_future()
+        if camera.error is not None:
+            raise camera.error
 
-    async def _watch_camera(self, camera: Camera) -> None:
-        """Returns only by cancellation; raises when the camera is lost or freezes."""
-        while True:
-            try:
-                await camera.next_frame(within=self.frame_max_age)
-            except CameraError as exc:
-                if camera.error is not None or isinstance(exc, StaleFrameError):
-                    raise
-                raise StaleFrameError(
-                    f"{camera.name}: no new frame for {self.frame_max_age:.2f} s mid-skill; "
-                    "the newest frame is too old"
-                ) from exc
+        def on_loss(error: CameraError) -> None:
+            if not lost.done():
+                lost.set_result(error)
+
+        camera.add_error_listener(on_loss)
+        skill = asyncio.create_task(self.driver.execute(command), name="go1-skill")
+        try:
+            first: set[asyncio.Future[Any]] = {skill, lost}
+            await asyncio.wait(first, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            camera.remove_error_listener(on_loss)
+            skill.cancel()
+            await asyncio.gather(skill, return_exceptions=True)
+        if lost.done() and skill.cancelled():
+            raise lost.result()
+        lost.cancel()
+        return skill.result()
 
     async def stop(self) -> None:
         await self.driver.stop()

@@ -100,9 +100,14 @@ async def test_camera_fault_mid_episode_stops_the_robot_and_fails_the_episode(
         last = emulator.last_command
     assert done["state"] == "failed"
     assert "robot: pattern:" in done["end_reason"] and reason in done["end_reason"]
-    # The skill in flight when the camera failed was cut short and recorded with the reason.
-    (cut,) = done["steps"]
-    assert cut["skill"] == "Backward" and reason in cut["error"] and cut["stopped"]
-    assert cut["wall_seconds"] < cut["applied"]["duration"]
+    (step,) = done["steps"]
+    assert step["skill"] == "Backward"
+    if fault == "unplug":
+        # A lost camera cuts the skill in flight short; the step is recorded with the reason.
+        assert reason in step["error"] and step["stopped"]
+        assert step["wall_seconds"] < step["applied"]["duration"]
+    else:
+        # A frozen one is refused at the next observation, after the open-loop skill.
+        assert step["error"] is None
     assert lab.go1_robots[-1].driver.moving is False
     assert last is not None and last.cmd.velocity == (0.0, 0.0) and last.cmd.yaw_speed == 0.0
