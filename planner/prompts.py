@@ -11,15 +11,14 @@ from __future__ import annotations
 
 import re
 import string
-import tomllib
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from planner.errors import PromptError
+from vlmpc_types.datafiles import describe_validation_error, read_toml
 
 PROMPT_PRESETS = ("paper",)
 DEFAULT_PROMPTS = "paper"
@@ -222,26 +221,16 @@ class PromptSet:
 
 def load_prompts(name_or_path: str | Path = DEFAULT_PROMPTS) -> PromptSet:
     """Load a shipped prompt preset by name (`paper`) or a user's TOML file by path."""
-    if isinstance(name_or_path, str) and name_or_path in PROMPT_PRESETS:
-        resource = resources.files("planner") / "data" / "prompts" / f"{name_or_path}.toml"
-        text, source = resource.read_text(encoding="utf-8"), f"prompt preset {name_or_path!r}"
-    else:
-        path = Path(name_or_path)
-        if not path.is_file():
-            raise PromptError(
-                f"prompt file {str(path)!r} is neither a preset {list(PROMPT_PRESETS)} nor a file"
-            )
-        text, source = path.read_text(encoding="utf-8"), str(path)
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise PromptError(f"{source}: not valid TOML: {exc}") from exc
+    raw, source = read_toml(
+        name_or_path,
+        package="planner",
+        folder="data/prompts",
+        presets=PROMPT_PRESETS,
+        kind="prompt file",
+        error=PromptError,
+    )
     try:
         data = _PromptFile.model_validate(raw)
     except ValidationError as exc:
-        problems = "; ".join(
-            f"{'.'.join(str(p) for p in err['loc']) or '(file)'}: {err['msg']}"
-            for err in exc.errors()
-        )
-        raise PromptError(f"{source}: {problems}") from exc
+        raise PromptError(describe_validation_error(exc, source)) from exc
     return PromptSet(data, source)

@@ -7,14 +7,13 @@ Users pass their own file by path. Validation errors name the field and the prob
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from vlmpc_types import Gait, Magnitude, Skill, SkillCommand
+from vlmpc_types.datafiles import describe_validation_error, read_toml
 
 PRESETS = ("paper", "authors")
 DEFAULT_PRESET = "paper"
@@ -90,10 +89,7 @@ class SkillTable:
         try:
             parsed = _SkillTableFile.model_validate(data)
         except ValidationError as exc:
-            problems = "; ".join(
-                f"{'.'.join(str(p) for p in err['loc'])}: {err['msg']}" for err in exc.errors()
-            )
-            raise SkillTableError(f"{source}: {problems}") from exc
+            raise SkillTableError(describe_validation_error(exc, source)) from exc
         commands = {
             (skill, magnitude): SkillCommand(
                 skill=skill,
@@ -113,18 +109,12 @@ class SkillTable:
 
 def load_skill_table(name_or_path: str | Path = DEFAULT_PRESET) -> SkillTable:
     """Load a shipped preset by name (`paper`, `authors`) or a user's TOML file by path."""
-    if isinstance(name_or_path, str) and name_or_path in PRESETS:
-        resource = resources.files("planner") / "data" / "skills" / f"{name_or_path}.toml"
-        text, source = resource.read_text(encoding="utf-8"), f"preset {name_or_path!r}"
-    else:
-        path = Path(name_or_path)
-        if not path.is_file():
-            raise SkillTableError(
-                f"skill table {str(path)!r} is neither a preset {list(PRESETS)} nor a file"
-            )
-        text, source = path.read_text(encoding="utf-8"), str(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SkillTableError(f"{source}: not valid TOML: {exc}") from exc
+    data, source = read_toml(
+        name_or_path,
+        package="planner",
+        folder="data/skills",
+        presets=PRESETS,
+        kind="skill table",
+        error=SkillTableError,
+    )
     return SkillTable.from_mapping(data, source)

@@ -11,7 +11,6 @@ Loading names the offending field on error (`CourseError`). Shipped courses live
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -29,6 +28,7 @@ from pydantic import (
 
 from robot_driver.sim.obstacles import DEFAULT_COLOURS
 from vlmpc_types import Pose, Skill
+from vlmpc_types.datafiles import describe_validation_error, read_toml
 
 Kind = Literal[
     "couch", "cushion", "stool", "bush", "log", "bamboo", "bench", "curb", "plank", "wall", "hill"
@@ -221,13 +221,6 @@ class Course:
         }
 
 
-def _format_errors(exc: ValidationError, source: str) -> str:
-    problems = "; ".join(
-        f"{'.'.join(str(p) for p in err['loc']) or '<root>'}: {err['msg']}" for err in exc.errors()
-    )
-    return f"{source}: {problems}"
-
-
 def course_names() -> list[str]:
     """Names of the shipped courses, sorted."""
     folder = resources.files("robot_driver.sim") / "courses"
@@ -236,24 +229,18 @@ def course_names() -> list[str]:
 
 def load_course_file(name_or_path: str | Path) -> CourseFile:
     """Read and validate a course by shipped name or file path; CourseError names the field."""
-    if isinstance(name_or_path, str) and name_or_path in course_names():
-        resource = resources.files("robot_driver.sim") / "courses" / f"{name_or_path}.toml"
-        text, source = resource.read_text(encoding="utf-8"), f"course {name_or_path!r}"
-    else:
-        path = Path(name_or_path)
-        if not path.is_file():
-            raise CourseError(
-                f"course {str(path)!r} is neither a shipped course {course_names()} nor a file"
-            )
-        text, source = path.read_text(encoding="utf-8"), str(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise CourseError(f"{source}: not valid TOML: {exc}") from exc
+    data, source = read_toml(
+        name_or_path,
+        package="robot_driver.sim",
+        folder="courses",
+        presets=course_names(),
+        kind="course",
+        error=CourseError,
+    )
     try:
         return CourseFile.model_validate(data)
     except ValidationError as exc:
-        raise CourseError(_format_errors(exc, source)) from exc
+        raise CourseError(describe_validation_error(exc, source)) from exc
 
 
 def _draw(rng: np.random.Generator | None, half_range: float) -> float:
