@@ -134,17 +134,25 @@ class Recorder:
         )
         calls = []
         if decision is not None:
+            # The planner's own per-call records when they match the replies one to one (model
+            # planners); otherwise the decision's totals, spread over its replies.
+            measured = decision.calls if len(decision.calls) == len(decision.raw) else None
             per_call = decision.latency_s / max(len(decision.raw), 1)
             for attempt, reply in enumerate(decision.raw):
                 last = attempt == len(decision.raw) - 1
+                record = measured[attempt] if measured else None
+                if record is not None:
+                    latency, usage = record.latency_s, asdict(record.usage)
+                else:
+                    latency, usage = per_call, asdict(decision.usage) if last else {}
                 calls.append(
                     ModelCall(
                         episode_id=episode_id,
                         attempt=attempt,
                         model=model,
                         reply=reply or "",
-                        latency_s=per_call,
-                        usage=asdict(decision.usage) if last else {},
+                        latency_s=latency,
+                        usage=usage,
                         error=decision.error if last else "reply could not be parsed; re-asked",
                     )
                 )
