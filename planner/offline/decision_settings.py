@@ -101,6 +101,12 @@ class DecisionSettings(BaseModel):
         "the best option now scores this many seconds better (turning to and fro on the spot "
         "as each new view changes the best plan gets nowhere).",
     )
+    commit_goal_shift: float = Field(
+        default=0.5,
+        gt=0,
+        description="A commitment is dropped when the toy was first seen since the turn, or its "
+        "believed place moved this far (m): the turn was chosen for another target.",
+    )
 
     # --- where the toy can be (search.py) -----------------------------------------------------
     search_far: float = Field(

@@ -70,6 +70,8 @@ class Memory:
     trail: list[tuple[float, float]] = field(default_factory=list)
     #: the move a turn was chosen for: taken next unless the map has turned against it
     commit: tuple[Skill, Magnitude] | None = None
+    #: the toy's believed place when that turn was chosen (None: it was not known)
+    commit_goal: tuple[float, float] | None = None
     #: rungs of the recovery ladder still to try, once a loop without motion was seen
     recovery: list[PlanStep] = field(default_factory=list)
     #: the step the last ladder started or ended (the loop detector rests a window after it)

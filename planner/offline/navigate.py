@@ -238,7 +238,16 @@ class Navigator:
             return None
         if outcome.skill not in (Skill.LEFT, Skill.RIGHT) or memory.commit[0] is not Skill.WALK:
             return None  # crawls and climbs need lining up: those are decided afresh
+        if self.target_changed(memory):
+            return None  # the turn was chosen for another target (e.g. the toy came into view)
         kept = self.rollout.score(field, pose, *memory.commit, goal, 0.0)
         if kept is None or kept.score > best.score + self.s.commit_slack:
             return None
         return kept
+
+    def target_changed(self, memory: Memory) -> bool:
+        """Has the toy's believed place appeared, gone or moved since the last turn was chosen?"""
+        before, now = memory.commit_goal, memory.goal_xy
+        if before is None or now is None:
+            return (before is None) != (now is None)
+        return math.hypot(now[0] - before[0], now[1] - before[1]) > self.s.commit_goal_shift

@@ -97,7 +97,7 @@ class OfflinePlanner(Planner):
             memory.turn_side = choice.turn_side
         elif choice.skill is Skill.WALK and abs(memory.heading) < self.settings.heading_tolerance:
             memory.turn_side = 0
-        memory.commit = choice.follow
+        memory.commit, memory.commit_goal = choice.follow, memory.goal_xy
         memory.record(choice.skill, choice.magnitude, choice.plan)
         tracker.commanded(
             choice.skill,

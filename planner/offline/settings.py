@@ -201,7 +201,11 @@ class OfflineSettings(DecisionSettings):
         default=2.0, ge=1, description="Crawling a metre costs this many walked metres (slower)."
     )
     climb_cost: float = Field(
-        default=1.5, ge=1, description="Crossing a climbable cell costs this many walked cells."
+        default=3.0,
+        ge=1,
+        description="Crossing a climbable cell costs this many walked cells: a climb is a fixed "
+        "3.6 m move, so a path that still has a step to cross is dearer than its length (1.5 "
+        "made walking up to a log before climbing it look cheap).",
     )
     unknown_cost: float = Field(
         default=1.1, ge=1, description="Unseen cells are assumed passable at this cost."

@@ -10,6 +10,7 @@ import numpy as np
 
 from planner.offline import OfflinePlanner, OfflineSettings
 from planner.offline.localmap import LocalMap, _relax
+from planner.offline.memory import Memory
 from planner.offline.navigate import Navigator
 from planner.offline.perception import CellKind, CellLabels
 from planner.skills import load_skill_table
@@ -108,3 +109,42 @@ def test_no_straight_move_is_offered_that_ends_further_from_the_toy() -> None:
     options = navigator.options(field, (0.0, 0.0, 0.0), goal, None, None)
     assert options
     assert all(o.skill is not Skill.WALK for o in options)
+
+
+def _logs_ahead(settings: OfflineSettings) -> LocalMap:
+    """Three logs across the way, the first 0.7 m ahead (outdoor-1 after the bushes)."""
+    local_map = LocalMap(settings, 0.0, 0.0)
+    for x in (0.7, 1.3, 1.9):
+        for y in np.arange(-2.5, 2.51, 0.05):
+            local_map.set_disc(x, float(y), 0.05, CellKind.CLIMB)
+    return local_map
+
+
+def test_logs_ahead_are_climbed_at_once_not_walked_up_to_first() -> None:
+    """With the toy beyond the logs, walking up to the first log only spends a Walk before the
+    same Climb; the path estimate prices the steps still to cross (`climb_cost`) so the climb
+    now scores best. At the old price (1.5) the walk up to the log looked cheapest."""
+    goal = (2.6, 0.8)
+    for climb_cost, first in ((3.0, Skill.CLIMB), (1.5, Skill.WALK)):
+        settings = OfflineSettings(climb_cost=climb_cost)
+        field = _logs_ahead(settings).cost_to_go(0.0, 0.0, goal, (0.0, 0.0, 0.0))
+        navigator = Navigator(settings, load_skill_table("paper"))
+        options = navigator.options(field, (0.0, 0.0, 0.0), goal, None, None)
+        assert options[0].skill is first, (climb_cost, options[:3])
+    assert OfflineSettings().climb_cost == 3.0
+
+
+def test_a_turn_made_before_the_toy_was_seen_does_not_bind_the_next_move() -> None:
+    """The walk a turn was chosen for is kept while the target is the same; once the toy has
+    come into view (or its believed place has moved) the move is chosen afresh."""
+    settings = OfflineSettings()
+    navigator = Navigator(settings, load_skill_table("paper"))
+    memory = Memory()
+    memory.commit, memory.commit_goal, memory.goal_xy = (Skill.WALK, Magnitude.SMALL), None, None
+    assert not navigator.target_changed(memory)
+    memory.goal_xy = (2.0, 1.0)  # the toy came into view after the turn
+    assert navigator.target_changed(memory)
+    memory.commit_goal = (2.1, 1.1)
+    assert not navigator.target_changed(memory)
+    memory.commit_goal = (3.0, 1.0)  # its place was misjudged by a metre
+    assert navigator.target_changed(memory)
