@@ -192,10 +192,12 @@ class OfflineSettings(DecisionSettings):
         default=3.5, gt=0, description="Depth cells farther than this are not put in the map."
     )
     plan_window: int = Field(
-        default=64,
+        default=80,
         ge=16,
         description="Side (cells) of the window around the robot the path costs are computed in; "
-        "its border stands for everything beyond (cost: straight-line estimate).",
+        "its border stands for everything beyond (cost: straight-line estimate). Half of it holds "
+        "the longest move tried (Climb Small, 3.6 m, plus half the body): at 64 a climb was cut "
+        "at the window's edge and believed to stop 0.7 m short.",
     )
     crawl_cost: float = Field(
         default=2.0, ge=1, description="Crawling a metre costs this many walked metres (slower)."
@@ -218,10 +220,11 @@ class OfflineSettings(DecisionSettings):
     )
     near_obstacle_distance: float = Field(default=0.3, gt=0, description="See near_obstacle_cost.")
     lateral_cost: float = Field(
-        default=0.3,
+        default=0.5,
         ge=0,
         description="Without the toy in memory, each metre off the start line costs this much "
-        "(the toy lies ahead in the starting direction).",
+        "(the toy lies ahead in the starting direction; 0.3 let a climb from the side of the way "
+        "end at the far wall with the toy out of view).",
     )
     goal_radius: float = Field(
         default=0.35,

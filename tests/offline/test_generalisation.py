@@ -29,7 +29,8 @@ def _post(local_map: LocalMap, x: float, y: float) -> None:
 
 def _free_between(local_map: LocalMap, gap: float) -> bool:
     """Is there a path through a gap of `gap` metres between two rows of legs at x = 2?"""
-    for y in (np.arange(-68, 68) + 0.5) * 0.05:  # one per 5 cm cell, across the whole window
+    half = local_map.s.plan_window * local_map.s.map_cell / 2 + 0.2  # past the window's sides
+    for y in (np.arange(-round(half / 0.05), round(half / 0.05)) + 0.5) * 0.05:  # every 5 cm
         if abs(y) > gap / 2:
             _post(local_map, 2.0, float(y))
     field = local_map.cost_to_go(0.0, 0.0, (2.9, 0.0), (0.0, 0.0, 0.0))  # in the window
