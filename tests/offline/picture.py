@@ -1,7 +1,7 @@
 """An offline-planner episode drawn on the course's overhead map: the body's path, one dot per
 decision (numbered every fifth), for the failure cases in docs/offline-planner.md.
 
-    .venv/bin/python -m tests.offline.picture tests/sim/data/generated/gen1-outdoor-7.toml \\
+    .venv/bin/python -m tests.offline.picture tests/sim/data/generated/gen1-outdoor-26.toml \\
         --seed 0 -o docs/img/offline-failure.png
 """
 
