@@ -2,10 +2,15 @@
 
 A headless sim episode in `operator` success mode: the sim does not stop at the toy, the goal
 detector proposes "reached", the episode waits with the robot still, and the operator's click
-on Confirm (in Chromium) ends it as a success.
+on Confirm (in Chromium) ends it as a success. The course has the toy straight ahead, so the
+first walk brings the head to it whatever the planner's tuning (on a paper course the route,
+and with it whether a decision is ever taken beside the toy, changes with the planner).
 """
 
 from __future__ import annotations
+
+import shutil
+from pathlib import Path
 
 from playwright.sync_api import Page, expect
 
@@ -15,9 +20,12 @@ from tests.web.conftest import LiveService, screenshot
 def test_the_operator_confirms_the_detectors_proposal_in_the_browser(
     page: Page, service: LiveService
 ) -> None:
+    courses = service.data_dir / "courses"  # the service's course folder, read per request
+    courses.mkdir(exist_ok=True)
+    shutil.copy(Path(__file__).parent / "data" / "toy-ahead.toml", courses)
     episode = service.start_episode(
         backend="sim",
-        course="outdoor-3",
+        course="toy-ahead",
         seed=0,
         method="offline",
         realtime=False,
