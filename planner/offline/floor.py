@@ -1,16 +1,20 @@
-"""Free floor from colour alone, for cameras without depth (a webcam, any RGB-only camera).
+"""Floor and what stands on it, from colour alone, for cameras without depth (a webcam).
 
 Appearance-based obstacle detection (Ulrich & Nourbakhsh, AAAI 2000): the strip of image just
 in front of the feet is floor, so its colours (a coarse HSV histogram: a tiled floor has two
-tones, a lawn a texture) are the floor's. Scanning each column up from the bottom, the first run
-of pixels whose colour the strip does not have is where something stands on the floor; with the
-camera's height and pitch that row gives the distance to it on the ground plane.
+tones, a lawn a texture) are the floor's. Every other colour is something standing on the
+floor. With a flat floor and the camera's height and pitch, each column is then read as runs:
+a floor run lies on the ground plane, and a run of other colours is a vertical face standing
+where its bottom row meets the ground. The face ends where the floor's colour comes back above
+it (the lawn beyond a log), so its top row gives its height: cam_h - d * (ray slope at the top).
+A log or a cushion is judged low enough to climb, a wall or a bush (which reaches the top of
+the image, or the sky) too tall.
 
-The result is written as a depth image the rest of the planner reads unchanged: floor rows get
-the ground plane's depth, and above each column's boundary a vertical face `colour_face_height`
-tall stands at the boundary's distance. Colour says nothing about height, so every such face is
-judged too tall to walk or climb; the planner's progress tracking and recovery ladder find out
-by trying whether it can be climbed or crawled under.
+The result is a planar depth image the rest of the planner reads unchanged. What colour cannot
+say: an overhang's underside (a couch or bench seat) meets no floor, so its bottom row put on
+the ground plane lands far behind it (often out of range); the floor seen beneath it reads as
+free. The planner finds such a thing by bumping into it (progress tracking, the recovery
+ladder, and the felt obstacles on the local map).
 """
 
 from __future__ import annotations
@@ -29,52 +33,120 @@ _BINS = (18, 16, 8)
 _STRIP_ROWS = 0.12
 #: a colour counts as floor when the strip has at least this share of its pixels in that bin
 _MIN_SHARE = 0.003
-#: non-floor pixels in a row, going up a column, that make the boundary (noise: shorter runs)
-_RUN = 3
+#: reference image height the row counts in the settings are given for (240 rows)
+_REFERENCE_ROWS = 240
+
+
+def colour_index(rgb: npt.NDArray[np.uint8]) -> npt.NDArray[np.int32]:
+    """Each pixel's bin in the coarse HSV histogram."""
+    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV).astype(np.int32)
+    h_bins, s_bins, v_bins = _BINS
+    return (
+        (hsv[..., 0] * h_bins // 180) * (s_bins * v_bins)
+        + (hsv[..., 1] * s_bins // 256) * v_bins
+        + hsv[..., 2] * v_bins // 256
+    )
+
+
+def strip_colours(index: npt.NDArray[np.int32]) -> npt.NDArray[np.bool_]:
+    """The histogram bins the strip in front of the feet has enough of: the floor's colours."""
+    rows, cols = index.shape
+    strip = index[rows - max(2, round(rows * _STRIP_ROWS)) :, cols // 4 : 3 * cols // 4]
+    counts = np.bincount(strip.ravel(), minlength=_BINS[0] * _BINS[1] * _BINS[2])
+    return np.asarray(counts >= max(3.0, _MIN_SHARE * strip.size))
+
+
+def floor_mask(
+    index: npt.NDArray[np.int32], colours: npt.NDArray[np.bool_]
+) -> npt.NDArray[np.bool_]:
+    """Pixels of the floor's colours (`colours`: histogram bins), specks removed."""
+    floor = colours[index].astype(np.uint8)
+    return cv2.morphologyEx(floor, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
+
+
+def colour_edges(hsv: npt.NDArray[np.uint8], settings: OfflineSettings) -> npt.NDArray[np.bool_]:
+    """Per pixel: does a different colour begin just above it (row r vs r - 1)? Only between
+    two clearly coloured sides of distinct hue (dirt below a hedge); grey, white and dim
+    pixels (walls, sky, a couch) and shading within one hue (a bush) make no edge."""
+    hue = cv2.medianBlur(hsv[..., 0], 5).astype(np.int32)
+    sat = cv2.medianBlur(hsv[..., 1], 5)
+    coloured = sat >= settings.colour_edge_saturation
+    k = 2  # compare the rows two above and two below the boundary: past a blurred edge
+    edge = np.zeros(hue.shape, dtype=np.bool_)
+    apart = np.abs(hue[k - 1 : -k] - hue[: -2 * k + 1])
+    apart = np.minimum(apart, 180 - apart) >= settings.colour_edge_hue
+    edge[k : -k + 1] = apart & coloured[k - 1 : -k] & coloured[: -2 * k + 1]
+    return edge
+
+
+def standing_runs(
+    floor: npt.NDArray[np.bool_],
+    edges: npt.NDArray[np.bool_],
+    horizon: float,
+    settings: OfflineSettings,
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.intp]]:
+    """(standing, bottom): pixels of a run of non-floor colours that stands on the floor as a
+    face, and per pixel the image row where its run meets the floor. Floor-coloured gaps
+    shorter than `colour_gap_rows` inside a run belong to it (a highlight on a bush); runs
+    shorter than `colour_min_rows` are noise. A run is cut where another colour begins
+    (`edges`); the part above does not meet the floor, and a run that ends in another colour
+    below the horizon (`colour_horizon_rows` margin) may be a slope rising to that height or a
+    step in front of something: its height is unknown, so it is left out (a dirt hill in front
+    of a hedge)."""
+    rows = floor.shape[0]
+    scale = rows / _REFERENCE_ROWS
+    gap = max(1, round(settings.colour_gap_rows * scale))
+    least = max(1, round(settings.colour_min_rows * scale))
+    mask = cv2.morphologyEx((~floor).astype(np.uint8), cv2.MORPH_CLOSE, np.ones((gap, 1), np.uint8))
+    other = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((least, 1), np.uint8)) > 0
+    below = np.zeros_like(other)
+    below[:-1] = other[1:]
+    above = np.zeros_like(other)
+    above[1:] = other[:-1]
+    cut_below = np.zeros_like(edges)
+    cut_below[:-1] = edges[1:]
+    r = np.arange(rows)[:, None]
+    on_floor = other & ~below
+    # a pixel's run starts at the first run start at or below it, and ends at the last end
+    # at or above it
+    starts = np.where(on_floor | (other & cut_below), r, rows)
+    bottom = np.minimum(np.minimum.accumulate(starts[::-1], axis=0)[::-1], rows - 1)
+    ends = np.where(other & (~above | edges), r, -1)
+    top = np.maximum.accumulate(ends, axis=0)
+    cols = np.arange(floor.shape[1])[None, :]
+    meets = on_floor[bottom, cols]
+    capped = (edges & above)[np.maximum(top, 0), cols] & (top > 0)
+    unsure = capped & (top >= horizon - settings.colour_horizon_rows * scale)
+    return other & meets & ~unsure, np.asarray(bottom, dtype=np.intp)
 
 
 def floor_depth(
     rgb: npt.NDArray[np.uint8],
     camera: tuple[float, float, float, float, float, float],
     settings: OfflineSettings,
+    known: npt.NDArray[np.bool_] | None = None,
 ) -> npt.NDArray[np.float32]:
     """A planar depth image (metres, 0 = no return) of the floor and of the faces that stand on
-    it, judged from colour; `camera` is (fx, fy, cx, cy, height, pitch)."""
+    it, judged from colour; `camera` is (fx, fy, cx, cy, height, pitch). The floor's colours
+    are the strip's, and `known` (histogram bins walked over earlier) when given."""
     _, fy, _, cy, cam_h, pitch = camera
-    rows, cols = rgb.shape[:2]
-    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV).astype(np.int32)
-    h_bins, s_bins, v_bins = _BINS
-    index = (
-        (hsv[..., 0] * h_bins // 180) * (s_bins * v_bins)
-        + (hsv[..., 1] * s_bins // 256) * v_bins
-        + hsv[..., 2] * v_bins // 256
-    )
-    strip = index[rows - max(2, round(rows * _STRIP_ROWS)) :, cols // 4 : 3 * cols // 4]
-    counts = np.bincount(strip.ravel(), minlength=h_bins * s_bins * v_bins)
-    floor = (counts >= max(3.0, _MIN_SHARE * strip.size))[index].astype(np.uint8)
-    floor = cv2.morphologyEx(floor, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    # per column, from the bottom: the first row that starts a run of non-floor pixels
-    other = floor[::-1] == 0
-    run = other.copy()
-    for k in range(1, _RUN):
-        run[:-k] &= other[k:]
-    first = np.where(run.any(axis=0), np.argmax(run, axis=0), rows)
-    boundary = rows - 1 - first  # image row of each column's boundary (-1: none)
+    rows = rgb.shape[0]
+    hsv = np.asarray(cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV), dtype=np.uint8)
+    index = colour_index(rgb)
+    colours = strip_colours(index)
+    if known is not None:
+        colours = colours | known
+    floor = floor_mask(index, colours)
+    horizon = cy - fy * math.tan(pitch)  # the image row of the camera's own height, far off
+    standing, bottom = standing_runs(floor, colour_edges(hsv, settings), horizon, settings)
     slope = (np.arange(rows, dtype=np.float32) - cy) / fy  # ray's downward slope, camera frame
     cos_p, sin_p = math.cos(pitch), math.sin(pitch)
     down = slope * cos_p + sin_p  # > 0: the ray meets the ground
+    forward = cos_p - slope * sin_p  # the ray's forward share per metre of planar depth
     ground = np.where(down > 1e-3, cam_h / np.maximum(down, 1e-3), 0.0).astype(np.float32)
-    ground[ground * (cos_p - slope * sin_p) > settings.max_range] = 0.0
-    depth = np.repeat(ground[:, None], cols, axis=1)
-    r = np.arange(rows)[:, None]
-    below = r > boundary[None, :]
-    has = boundary >= 0
-    b = np.clip(boundary, 0, rows - 1)
-    ahead = ground[b] * (cos_p - slope[b] * sin_p)  # forward distance of each boundary
-    face_z = ahead[None, :] / np.maximum(cos_p - slope[:, None] * sin_p, 1e-3)
-    height = cam_h - (slope[:, None] * cos_p + sin_p) * face_z
-    face = ~below & has[None, :] & (ground[b] > 0)[None, :]
-    face &= height <= settings.colour_face_height
-    depth = np.where(below, depth, 0.0)
-    depth = np.where(face, face_z, depth).astype(np.float32)
-    return depth
+    ground[ground * forward > settings.max_range] = 0.0
+    # a face stands at the forward distance where its run meets the floor
+    ahead = (ground * forward)[bottom]
+    face = ahead / np.maximum(forward, 1e-3)[:, None]
+    depth = np.where(standing, face, np.where(floor, ground[:, None], 0.0))
+    return np.asarray(depth, dtype=np.float32)

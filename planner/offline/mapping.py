@@ -21,9 +21,15 @@ from vlmpc_types import Skill
 
 
 def update_map(
-    memory: Memory, labels: CellLabels, outcome: StepOutcome, settings: OfflineSettings
+    memory: Memory,
+    labels: CellLabels,
+    outcome: StepOutcome,
+    settings: OfflineSettings,
+    from_colour: bool = False,
 ) -> None:
-    """Put this frame in the map; where a move made no progress, put what the body felt."""
+    """Put this frame in the map; where a move made no progress, put what the body felt.
+    Judged from colour, a climb stopped where a walk was is an overhang more likely than a
+    wall (colour places an underside far behind it, so the wall would have been seen)."""
     if memory.local_map is None:
         memory.local_map = LocalMap(settings, memory.x, memory.y)
     local_map = memory.local_map
@@ -39,4 +45,6 @@ def update_map(
     kind = CellKind.BLOCKED
     if skill is Skill.WALK and felt not in (CellKind.CLIMB, CellKind.BLOCKED):
         kind = CellKind.CLIMB
+    elif from_colour and skill is Skill.CLIMB and felt is CellKind.CLIMB:
+        kind = CellKind.CRAWL
     local_map.set_disc(fx, fy, settings.felt_radius, kind)

@@ -15,13 +15,12 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
-from planner.offline.floor import floor_depth
 from planner.offline.settings import OfflineSettings
 from vlmpc_types import CameraIntrinsics
 
@@ -192,24 +191,19 @@ class Perception:
         depth: FloatArray | None,
         intrinsics: CameraIntrinsics | None,
     ) -> Scene:
-        """Judge one frame. Without depth the free floor is judged from colour (`floor.py`) when
-        `floor_from_colour`, else every path is reported unknown-but-free (distance 0 seen) and
-        the planner relies on its own progress tracking."""
-        from_colour = depth is None and self.settings.floor_from_colour
-        if from_colour:
-            camera = camera_model(intrinsics, rgb.shape[:2], self.settings)
-            depth = floor_depth(rgb, camera, self.settings)
-        goal = self.find_goal(rgb, depth, intrinsics, measured=not from_colour)
+        """Judge one frame. Without depth every path is reported unknown-but-free (distance 0
+        seen) and the planner relies on its own progress tracking (or on colour:
+        `colour_scene.py`)."""
+        goal = self.find_goal(rgb, depth, intrinsics)
         if depth is None:
             paths = tuple(
                 PathReport(heading=float(h), distance=0.0, kind=ObstacleKind.NONE)
                 for h in self.headings
             )
             return Scene(paths=paths, goal=goal, has_depth=False, obscured=False)
-        scene = self._judge_depth(depth, intrinsics, goal)
-        return replace(scene, from_colour=True, obscured=False) if from_colour else scene
+        return self.judge_depth(depth, intrinsics, goal)
 
-    def _judge_depth(
+    def judge_depth(
         self, depth: FloatArray, intrinsics: CameraIntrinsics | None, goal: GoalSighting | None
     ) -> Scene:
         s = self.settings

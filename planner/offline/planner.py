@@ -18,6 +18,7 @@ import time
 from dataclasses import dataclass
 
 from planner.base import Decision, Planner
+from planner.offline.colour_scene import ColourPerception, FloorColours
 from planner.offline.mapping import update_map
 from planner.offline.memory import Memory
 from planner.offline.perception import Perception
@@ -35,9 +36,10 @@ logger = logging.getLogger(__name__)
 class _State:
     memory: Memory
     tracker: ProgressTracker
+    floor: FloorColours
 
     def copy(self) -> _State:
-        return _State(self.memory.copy(), self.tracker.copy())
+        return _State(self.memory.copy(), self.tracker.copy(), self.floor.copy())
 
 
 class OfflinePlanner(Planner):
@@ -52,11 +54,12 @@ class OfflinePlanner(Planner):
         self.settings = settings or OfflineSettings()
         self.skills = skills or load_skill_table("paper")
         self._perception = Perception(self.settings)
+        self._colour = ColourPerception(self.settings)
         self._strategy = Strategy(self.settings, self.skills)
         self._state = self._fresh()
 
     def _fresh(self) -> _State:
-        return _State(Memory(), ProgressTracker(self.settings))
+        return _State(Memory(), ProgressTracker(self.settings), FloorColours())
 
     def reset(self) -> None:
         self._state = self._fresh()
@@ -82,13 +85,19 @@ class OfflinePlanner(Planner):
         outcome = tracker.assess(observation)
         memory.update(observation.pose, outcome, self._nominal(memory))
         depth = observation.depth if self.settings.use_depth else None
-        scene = self._perception.judge(observation.rgb, depth, observation.intrinsics)
+        if depth is None and self.settings.floor_from_colour:
+            pose = (memory.x, memory.y, memory.yaw)
+            scene = self._colour.judge(
+                observation.rgb, observation.intrinsics, state.floor, pose, outcome
+            )
+        else:
+            scene = self._perception.judge(observation.rgb, depth, observation.intrinsics)
         if scene.goal is not None:
             memory.saw_goal(scene.goal.bearing, scene.goal.distance, self.settings.camera_forward)
         elif memory.forget_goal_if_reached(self.settings.camera_forward, self.settings.goal_radius):
             logger.debug("offline step %d: at the toy's remembered place, no toy", memory.step)
         if self.settings.use_local_map and scene.cells is not None:
-            update_map(memory, scene.cells, outcome, self.settings)
+            update_map(memory, scene.cells, outcome, self.settings, scene.from_colour)
         choice = self._strategy.choose(scene, memory)
         text = compose(choice, outcome, scene, memory)
         if choice.crawl_needed is not None and memory.crawled < self.settings.crawled_under:

@@ -76,11 +76,53 @@ class OfflineSettings(DecisionSettings):
         "front of the feet is floor) and plan on that; false (default): walk and judge by "
         "progress only (on the paper's five, seeds 0-3: 20% against 10% from colour).",
     )
-    colour_face_height: float = Field(
-        default=0.45,
+    colour_gap_rows: int = Field(
+        default=4,
+        ge=1,
+        description="Without depth, a floor-coloured gap shorter than this (rows at 240) inside "
+        "a run of other colours is part of that run: a face ends only where the floor's colour "
+        "comes back for longer (a lit patch on a bush matching the lawn made it look low).",
+    )
+    colour_min_rows: int = Field(
+        default=3,
+        ge=1,
+        description="Without depth, a run of non-floor colours shorter than this (rows at 240) "
+        "is noise, not a face (texture on a lawn or tiles).",
+    )
+    colour_edge_saturation: int = Field(
+        default=80,
+        ge=0,
+        le=255,
+        description="Without depth, a colour run is cut where its hue changes only between "
+        "pixels at least this saturated (OpenCV HSV): walls, sky and shade change no hue.",
+    )
+    colour_edge_hue: int = Field(
+        default=20,
+        ge=1,
+        le=90,
+        description="Without depth, a hue change this large (OpenCV units, 40 deg) starts "
+        "another colour run: brown dirt below a green hedge; shading within a bush does not.",
+    )
+    colour_horizon_rows: float = Field(
+        default=4.0,
+        ge=0,
+        description="Without depth, a run ending in another colour at most this many rows "
+        "(at 240) above the horizon is of unknown height (a 0.3 m dirt hill's crest is 1-2 "
+        "rows below it); ending higher, it is taller than the camera: a wall.",
+    )
+    colour_climbable_height: float = Field(
+        default=0.2,
         gt=0,
-        description="Without depth, what stands where the floor's colour ends is taken as a face "
-        "this tall (colour says nothing about height: too tall to walk or climb until tried).",
+        description="Without depth, a face judged from colour no taller than this is climbable: "
+        "the top of a deep low obstacle (a 0.5 m cushion, a 0.3 m curb) is seen at its far "
+        "edge, so its height is over-estimated (an 11 cm cushion 1.2 m ahead reads 15 cm).",
+    )
+    colour_learn_distance: float = Field(
+        default=0.7,
+        gt=0,
+        description="Without depth, the strip's colours become floor for the rest of the "
+        "episode once a walk carries the body this far over it (a lawn beyond a curb or a dirt "
+        "hill whose colour the strip no longer has).",
     )
     max_range: float = Field(
         default=4.0, gt=0, description="Depth beyond this (or invalid) is ignored as no return."
