@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import numpy.typing as npt
 
-from planner.offline.floor import colour_index, floor_depth, strip_colours
+from planner.offline.floor import colour_index, depth_from_colour, strip_colours, to_hsv
 from planner.offline.perception import Perception, Scene, camera_model
 from planner.offline.progress import StepOutcome
 from planner.offline.settings import OfflineSettings
@@ -38,20 +38,18 @@ class FloorColours:
         pending = None if self.pending is None else self.pending.copy()
         return FloorColours(known, pending, self.at)
 
-    def learn(
-        self,
-        strip: npt.NDArray[np.bool_],
-        pose: tuple[float, float, float],
-        walked: bool,
-        distance: float,
-    ) -> None:
-        """The last frame's strip is floor once a walk has carried the body `distance` along
-        its heading (over that strip); this frame's strip waits for the next step."""
-        if self.pending is not None and walked:
-            x0, y0, yaw0 = self.at
-            along = (pose[0] - x0) * math.cos(yaw0) + (pose[1] - y0) * math.sin(yaw0)
-            if along >= distance:
-                self.known = self.pending if self.known is None else self.known | self.pending
+    def learn(self, pose: tuple[float, float, float], walked: bool, distance: float) -> None:
+        """The waiting strip is floor once a walk has carried the body `distance` along the
+        heading it was seen from (over that strip)."""
+        if self.pending is None or not walked:
+            return
+        x0, y0, yaw0 = self.at
+        along = (pose[0] - x0) * math.cos(yaw0) + (pose[1] - y0) * math.sin(yaw0)
+        if along >= distance:
+            self.known = self.pending if self.known is None else self.known | self.pending
+
+    def wait(self, strip: npt.NDArray[np.bool_], pose: tuple[float, float, float]) -> None:
+        """This frame's strip, to be learned once walked over."""
         self.pending, self.at = strip, pose
 
 
@@ -73,10 +71,12 @@ class ColourPerception:
     ) -> Scene:
         """Judge one frame from colour, learning the floor's colours as the body walks."""
         walked = outcome.skill is Skill.WALK and outcome.progress is not False
-        strip = strip_colours(colour_index(rgb))
-        colours.learn(strip, pose, walked, self.settings.colour_learn_distance)
+        colours.learn(pose, walked, self.settings.colour_learn_distance)
+        hsv = to_hsv(rgb)
+        index = colour_index(hsv)
+        colours.wait(strip_colours(index), pose)
         camera = camera_model(intrinsics, rgb.shape[:2], self.settings)
-        depth = floor_depth(rgb, camera, self.settings, colours.known)
+        depth = depth_from_colour(hsv, index, camera, self.settings, colours.known)
         goal = self.perception.find_goal(rgb, depth, intrinsics, measured=False)
         scene = self.perception.judge_depth(depth, intrinsics, goal)
         return replace(scene, from_colour=True, obscured=False)

@@ -37,15 +37,20 @@ _MIN_SHARE = 0.003
 _REFERENCE_ROWS = 240
 
 
-def colour_index(rgb: npt.NDArray[np.uint8]) -> npt.NDArray[np.int32]:
+def colour_index(hsv: npt.NDArray[np.uint8]) -> npt.NDArray[np.int32]:
     """Each pixel's bin in the coarse HSV histogram."""
-    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV).astype(np.int32)
+    h = hsv.astype(np.int32)
     h_bins, s_bins, v_bins = _BINS
     return (
-        (hsv[..., 0] * h_bins // 180) * (s_bins * v_bins)
-        + (hsv[..., 1] * s_bins // 256) * v_bins
-        + hsv[..., 2] * v_bins // 256
+        (h[..., 0] * h_bins // 180) * (s_bins * v_bins)
+        + (h[..., 1] * s_bins // 256) * v_bins
+        + h[..., 2] * v_bins // 256
     )
+
+
+def to_hsv(rgb: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    """The image in OpenCV HSV (hue 0-179)."""
+    return np.asarray(cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV), dtype=np.uint8)
 
 
 def strip_colours(index: npt.NDArray[np.int32]) -> npt.NDArray[np.bool_]:
@@ -127,18 +132,31 @@ def floor_depth(
     known: npt.NDArray[np.bool_] | None = None,
 ) -> npt.NDArray[np.float32]:
     """A planar depth image (metres, 0 = no return) of the floor and of the faces that stand on
-    it, judged from colour; `camera` is (fx, fy, cx, cy, height, pitch). The floor's colours
-    are the strip's, and `known` (histogram bins walked over earlier) when given."""
+    it, judged from colour; `camera` is (fx, fy, cx, cy, height, pitch)."""
+    hsv = to_hsv(rgb)
+    return depth_from_colour(hsv, colour_index(hsv), camera, settings, known)
+
+
+def depth_from_colour(
+    hsv: npt.NDArray[np.uint8],
+    index: npt.NDArray[np.int32],
+    camera: tuple[float, float, float, float, float, float],
+    settings: OfflineSettings,
+    known: npt.NDArray[np.bool_] | None = None,
+) -> npt.NDArray[np.float32]:
+    """`floor_depth` from the image's HSV and histogram bins. The floor's colours are the
+    strip's, and `known` (bins walked over earlier) when given. Columns are judged every
+    `depth_stride`-th (what the depth perception reads) and repeated between."""
     _, fy, _, cy, cam_h, pitch = camera
-    rows = rgb.shape[0]
-    hsv = np.asarray(cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV), dtype=np.uint8)
-    index = colour_index(rgb)
+    rows, cols = index.shape
     colours = strip_colours(index)
     if known is not None:
         colours = colours | known
-    floor = floor_mask(index, colours)
+    step = settings.depth_stride
+    floor = floor_mask(index, colours)[:, ::step]
     horizon = cy - fy * math.tan(pitch)  # the image row of the camera's own height, far off
-    standing, bottom = standing_runs(floor, colour_edges(hsv, settings), horizon, settings)
+    edges = colour_edges(np.ascontiguousarray(hsv[:, ::step]), settings)
+    standing, bottom = standing_runs(floor, edges, horizon, settings)
     slope = (np.arange(rows, dtype=np.float32) - cy) / fy  # ray's downward slope, camera frame
     cos_p, sin_p = math.cos(pitch), math.sin(pitch)
     down = slope * cos_p + sin_p  # > 0: the ray meets the ground
@@ -149,4 +167,4 @@ def floor_depth(
     ahead = (ground * forward)[bottom]
     face = ahead / np.maximum(forward, 1e-3)[:, None]
     depth = np.where(standing, face, np.where(floor, ground[:, None], 0.0))
-    return np.asarray(depth, dtype=np.float32)
+    return np.asarray(np.repeat(depth, step, axis=1)[:, :cols], dtype=np.float32)

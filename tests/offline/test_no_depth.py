@@ -1,0 +1,106 @@
+"""The offline planner without depth (`offline-rgb`): heights from colour runs on a flat floor,
+hue edges that leave a slope's height unknown, floor colours learned by walking, and what a
+failed climb means when the view came from colour."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planner.offline import OfflinePlanner, OfflineSettings
+from planner.offline.colour_scene import ColourPerception, FloorColours
+from planner.offline.floor import floor_depth
+from planner.offline.mapping import update_map
+from planner.offline.memory import Memory
+from planner.offline.perception import CellKind, CellLabels, ObstacleKind, Scene, camera_model
+from planner.offline.progress import StepOutcome
+from tests.offline import synthetic as syn
+from vlmpc_types import Magnitude, Pose, Skill
+
+NO_DEPTH = OfflineSettings(use_depth=False)
+FIRST = StepOutcome(None, None, None, None, None, None)
+GREEN = (40, 140, 40)
+
+
+def _judge(boxes: list[syn.Box]) -> Scene:
+    camera = syn.intrinsics()
+    rgb, _ = syn.render(boxes, camera)
+    return ColourPerception(NO_DEPTH).judge(rgb, camera, FloorColours(), (0, 0, 0), FIRST)
+
+
+def test_colour_is_the_default_without_depth() -> None:
+    assert NO_DEPTH.floor_from_colour
+    planner = OfflinePlanner(NO_DEPTH)
+    decision = planner.decide_sync(syn.observation([syn.wall(0.9)], pose=Pose(0, 0, 0)))
+    assert "judged from its colour" in decision.raw[0]
+
+
+def test_a_low_step_is_climbable_and_a_wall_blocked_without_depth() -> None:
+    step = _judge([syn.step(1.0, 0.08)]).ahead
+    assert step.kind is ObstacleKind.CLIMBABLE
+    assert abs(step.distance - 1.0) < 0.15
+    assert step.top < NO_DEPTH.colour_climbable_height
+    tall = _judge([syn.step(1.0, 0.5)]).ahead
+    assert tall.kind is ObstacleKind.BLOCKED
+    wall = _judge([syn.wall(1.2)]).ahead
+    assert wall.kind is ObstacleKind.BLOCKED
+    assert abs(wall.distance - 1.2) < 0.15
+
+
+def test_the_planner_climbs_a_log_it_sees_only_in_colour() -> None:
+    planner = OfflinePlanner(NO_DEPTH)
+    observation = syn.observation([syn.step(0.8, 0.1, length=0.15)], pose=Pose(0, 0, 0))
+    decision = planner.decide_sync(observation)
+    assert "climbable" in decision.raw[0]
+    assert decision.skill is Skill.CLIMB and decision.magnitude is Magnitude.SMALL
+
+
+def test_a_slope_ending_in_another_hue_below_the_horizon_is_of_unknown_height() -> None:
+    """Brown ground rising 0.25 m with a green hedge behind: the brown run's top could be a
+    hill's crest, so no face is placed; with a grey wall behind, it is one face, too tall."""
+    settings = OfflineSettings()
+    camera = syn.intrinsics()
+    model = camera_model(camera, (camera.height_px, camera.width), settings)
+    mound = syn.step(1.5, 0.25, length=0.8)
+    centre = camera.width // 2
+    for behind, placed in ((syn.Box(2.3, 2.5, -2, 2, 0, 1, GREEN), False), (syn.wall(2.3), True)):
+        rgb, depth = syn.render([mound, behind], camera)
+        judged = floor_depth(rgb, model, settings)
+        rows = np.flatnonzero(np.all(rgb[:, centre] == mound.rgb, axis=1))
+        assert rows.size > 5
+        assert bool(np.all(judged[rows, centre] > 0)) is placed
+        if placed:  # the face where it stands (its top surface, seen behind, is not a face)
+            front = rows[depth[rows, centre] < depth[rows, centre].min() + 0.1]
+            assert np.allclose(judged[front, centre], depth[front, centre], atol=0.1)
+
+
+def test_floor_colours_are_learned_only_once_walked_over() -> None:
+    strip = np.zeros(8, dtype=np.bool_)
+    strip[3] = True
+    colours = FloorColours()
+    colours.wait(strip, (0.0, 0.0, 0.0))
+    colours.learn((0.0, 0.0, 0.5), walked=False, distance=0.7)
+    assert colours.known is None, "a turn walks over nothing"
+    colours.learn((0.3, 0.0, 0.0), walked=True, distance=0.7)
+    assert colours.known is None, "a short walk did not reach the strip"
+    copied = colours.copy()
+    copied.learn((1.2, 0.0, 0.0), walked=True, distance=0.7)
+    assert copied.known is not None and copied.known[3]
+    assert colours.known is None, "a copy learns on its own"
+    colours.wait(np.zeros(8, np.bool_), (0.0, 0.0, 0.0))
+    colours.learn((0.0, 1.2, 0.0), walked=True, distance=0.7)
+    assert colours.known is None, "walked sideways of the strip, not over it"
+
+
+def test_a_climb_stopped_where_a_walk_was_is_felt_as_an_overhang_from_colour() -> None:
+    empty = CellLabels(np.zeros(0, np.float32), np.zeros(0, np.float32), np.zeros(0, np.uint8))
+
+    def felt(from_colour: bool) -> CellKind:
+        memory = Memory()
+        for skill in (Skill.WALK, Skill.CLIMB):
+            outcome = StepOutcome(skill, Magnitude.SMALL, 0.0, 0.0, 0.0, False)
+            update_map(memory, empty, outcome, NO_DEPTH, from_colour)
+        assert memory.local_map is not None
+        return memory.local_map.kind_at(NO_DEPTH.felt_ahead, 0.0)
+
+    assert felt(from_colour=True) is CellKind.CRAWL
+    assert felt(from_colour=False) is CellKind.BLOCKED
