@@ -22,8 +22,9 @@ def _analysis(outcome: StepOutcome, scene: Scene, memory: Memory) -> str:
         ahead = describe_path(scene.ahead)
         if scene.from_colour:
             sentences.append(
-                "There is no depth image; the free floor is judged from its colour, so heights "
-                f"are unknown. Straight ahead: {ahead}."
+                "There is no depth image; the floor and what stands on it are judged from their "
+                "colour, heights from a flat floor (an overhang is not seen). Straight ahead: "
+                f"{ahead}."
             )
         else:
             sentences.append(f"Depth straight ahead: {ahead}.")

@@ -106,6 +106,6 @@ def test_free_floor_from_colour_finds_the_wall_without_depth() -> None:
     assert np.allclose(column[rows], truth[rows], atol=0.15)
     planner = OfflinePlanner(OfflineSettings(use_depth=False, floor_from_colour=True))
     decision = planner.decide_sync(syn.observation([syn.wall(0.9)], pose=Pose(0, 0, 0)))
-    assert "judged from its colour" in decision.raw[0]
+    assert "judged from their colour" in decision.raw[0]
     assert decision.skill in (Skill.LEFT, Skill.RIGHT)
     assert decision.magnitude in Magnitude

@@ -31,7 +31,7 @@ def test_colour_is_the_default_without_depth() -> None:
     assert NO_DEPTH.floor_from_colour
     planner = OfflinePlanner(NO_DEPTH)
     decision = planner.decide_sync(syn.observation([syn.wall(0.9)], pose=Pose(0, 0, 0)))
-    assert "judged from its colour" in decision.raw[0]
+    assert "judged from their colour" in decision.raw[0]
 
 
 def test_a_low_step_is_climbable_and_a_wall_blocked_without_depth() -> None:
