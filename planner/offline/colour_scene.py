@@ -5,9 +5,9 @@ the floor's colour ends, as tall as its colour run); the depth perception then r
 unchanged, with `colour_climbable_height` for what is climbable (the top of a deep low
 obstacle, a cushion or a curb, is seen at its far edge, which makes it look taller than it is).
 
-The floor's colours are the strip's in front of the feet, and every colour the body has since
-walked over (`FloorColours`): a curb or a dirt hill climbed onto changes the strip's colours,
-and the lawn beyond is still floor.
+The floor's colours are the strip's in front of the feet, the start's, and every colour the
+body has since walked over (`FloorColours`): a curb or a dirt hill climbed onto changes the
+strip's colours, and the lawn beyond is still floor.
 """
 
 from __future__ import annotations
@@ -49,7 +49,11 @@ class FloorColours:
             self.known = self.pending if self.known is None else self.known | self.pending
 
     def wait(self, strip: npt.NDArray[np.bool_], pose: tuple[float, float, float]) -> None:
-        """This frame's strip, to be learned once walked over."""
+        """This frame's strip, to be learned once walked over; the first frame's is the floor
+        the body starts on, known at once (after a climb onto a dirt hill, the lawn beyond is
+        still floor)."""
+        if self.pending is None and self.known is None:
+            self.known = strip.copy()
         self.pending, self.at = strip, pose
 
 

@@ -76,11 +76,12 @@ def colour_edges(hsv: npt.NDArray[np.uint8], settings: OfflineSettings) -> npt.N
     hue = cv2.medianBlur(hsv[..., 0], 5).astype(np.int32)
     sat = cv2.medianBlur(hsv[..., 1], 5)
     coloured = sat >= settings.colour_edge_saturation
-    k = 2  # compare the rows two above and two below the boundary: past a blurred edge
+    # the boundary above row r: rows r - 1 and r (the blur took the noise, and a median keeps
+    # a step a step)
     edge = np.zeros(hue.shape, dtype=np.bool_)
-    apart = np.abs(hue[k - 1 : -k] - hue[: -2 * k + 1])
+    apart = np.abs(hue[1:] - hue[:-1])
     apart = np.minimum(apart, 180 - apart) >= settings.colour_edge_hue
-    edge[k : -k + 1] = apart & coloured[k - 1 : -k] & coloured[: -2 * k + 1]
+    edge[1:] = apart & coloured[1:] & coloured[:-1]
     return edge
 
 
@@ -100,8 +101,9 @@ def standing_runs(
     of a hedge)."""
     rows = floor.shape[0]
     scale = rows / _REFERENCE_ROWS
-    gap = max(1, round(settings.colour_gap_rows * scale))
-    least = max(1, round(settings.colour_min_rows * scale))
+    # odd kernel lengths: an even one is anchored off-centre and shifts every run by a row
+    gap = 2 * (round(settings.colour_gap_rows * scale) // 2) + 1
+    least = 2 * (round(settings.colour_min_rows * scale) // 2) + 1
     mask = cv2.morphologyEx((~floor).astype(np.uint8), cv2.MORPH_CLOSE, np.ones((gap, 1), np.uint8))
     other = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((least, 1), np.uint8)) > 0
     below = np.zeros_like(other)

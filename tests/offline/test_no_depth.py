@@ -76,19 +76,22 @@ def test_a_slope_ending_in_another_hue_below_the_horizon_is_of_unknown_height() 
 def test_floor_colours_are_learned_only_once_walked_over() -> None:
     strip = np.zeros(8, dtype=np.bool_)
     strip[3] = True
+    start = np.zeros(8, dtype=np.bool_)
+    start[5] = True
     colours = FloorColours()
+    colours.wait(start, (0.0, 0.0, 0.0))
+    assert colours.known is not None and colours.known[5], "the start's floor is floor"
     colours.wait(strip, (0.0, 0.0, 0.0))
     colours.learn((0.0, 0.0, 0.5), walked=False, distance=0.7)
-    assert colours.known is None, "a turn walks over nothing"
+    assert not colours.known[3], "a turn walks over nothing"
     colours.learn((0.3, 0.0, 0.0), walked=True, distance=0.7)
-    assert colours.known is None, "a short walk did not reach the strip"
+    assert not colours.known[3], "a short walk did not reach the strip"
     copied = colours.copy()
     copied.learn((1.2, 0.0, 0.0), walked=True, distance=0.7)
     assert copied.known is not None and copied.known[3]
-    assert colours.known is None, "a copy learns on its own"
-    colours.wait(np.zeros(8, np.bool_), (0.0, 0.0, 0.0))
+    assert not colours.known[3], "a copy learns on its own"
     colours.learn((0.0, 1.2, 0.0), walked=True, distance=0.7)
-    assert colours.known is None, "walked sideways of the strip, not over it"
+    assert not colours.known[3], "walked sideways of the strip, not over it"
 
 
 def test_a_climb_stopped_where_a_walk_was_is_felt_as_an_overhang_from_colour() -> None:
