@@ -93,7 +93,7 @@ def standing_runs(
 ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.intp]]:
     """(standing, bottom): pixels of a run of non-floor colours that stands on the floor as a
     face, and per pixel the image row where its run meets the floor. Floor-coloured gaps
-    shorter than `colour_gap_rows` inside a run belong to it (a highlight on a bush); runs
+    of up to `colour_gap_rows` inside a run belong to it (a highlight on a bush); runs
     shorter than `colour_min_rows` are noise. A run is cut where another colour begins
     (`edges`); the part above does not meet the floor, and a run that ends in another colour
     below the horizon (`colour_horizon_rows` margin) may be a slope rising to that height or a

@@ -74,12 +74,12 @@ class OfflineSettings(DecisionSettings):
         default=True,
         description="Without a depth image, judge the floor and what stands on it from colour "
         "(`colour_scene.py`) and plan on the local map; false: walk and judge by progress only "
-        "(paper courses, tuning seeds 100-119: 68% against 20%).",
+        "(paper courses, tuning seeds 100-119: 66% against 20%).",
     )
     colour_gap_rows: int = Field(
         default=4,
         ge=1,
-        description="Without depth, a floor-coloured gap shorter than this (rows at 240) inside "
+        description="Without depth, a floor-coloured gap of up to this many rows (at 240) inside "
         "a run of other colours is part of that run: a face ends only where the floor's colour "
         "comes back for longer (a lit patch on a bush matching the lawn made it look low).",
     )
