@@ -27,15 +27,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 
+from planner.red_toy import pixels_needed, red_mask
 from vlmpc_types import CameraIntrinsics, Observation, Pose
-
-#: reference image area the minimum pixel count is given for (320x240)
-_REFERENCE_AREA = 320 * 240
 
 
 class GoalDetectorSettings(BaseModel):
@@ -136,7 +133,7 @@ class GoalDetector:
         self._bottom_row = rgb.shape[0] - 2
         mask = self._mask(rgb)
         pixels = int(np.count_nonzero(mask))
-        needed = max(3, round(s.min_pixels * mask.size / _REFERENCE_AREA))
+        needed = pixels_needed(s.min_pixels, mask.shape)
         place: tuple[float, float] | None = None
         source = "none"
         if pixels >= needed:
@@ -158,11 +155,7 @@ class GoalDetector:
     # --- finding the toy ---------------------------------------------------------------------
     def _mask(self, rgb: npt.NDArray[np.uint8]) -> npt.NDArray[np.bool_]:
         s = self.settings
-        hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
-        hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2]
-        red = (hue <= s.hue_low) | (hue >= s.hue_high)
-        mask: npt.NDArray[np.bool_] = red & (sat >= s.min_saturation) & (val >= s.min_value)
-        return mask
+        return red_mask(rgb, s.hue_low, s.hue_high, s.min_saturation, s.min_value)
 
     def _from_depth(
         self,

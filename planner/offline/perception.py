@@ -17,17 +17,15 @@ import enum
 import math
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 
 from planner.offline.settings import OfflineSettings
+from planner.red_toy import pixels_needed, red_mask
 from vlmpc_types import CameraIntrinsics
 
 FloatArray = npt.NDArray[np.float32]
 
-#: reference image area the goal's minimum pixel count is given for (320x240)
-_REFERENCE_AREA = 320 * 240
 #: nearer than this, a depth return means the lens is covered or pressed against something
 _OBSCURED_DEPTH = 0.12
 #: share of the frame that must be that near for the camera to count as obscured
@@ -353,13 +351,11 @@ class Perception:
         measured depth image only red within `goal_max_height` of the floor counts (the toy
         lies on the floor; a red stool's seat does not)."""
         s = self.settings
-        hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
-        hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2]
-        mask = ((hue <= s.goal_hue_low) | (hue >= s.goal_hue_high)) & (
-            (sat >= s.goal_min_saturation) & (val >= s.goal_min_value)
+        mask = red_mask(
+            rgb, s.goal_hue_low, s.goal_hue_high, s.goal_min_saturation, s.goal_min_value
         )
         rows_n, cols_n = mask.shape
-        needed = max(3, round(s.goal_min_pixels * rows_n * cols_n / _REFERENCE_AREA))
+        needed = pixels_needed(s.goal_min_pixels, mask.shape)
         pixels = int(np.count_nonzero(mask))
         if pixels < needed:
             return None
