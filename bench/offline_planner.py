@@ -2,7 +2,8 @@
 
 Synthetic head-camera frames (free path, wall, step, bench, toy; see tests/offline/synthetic.py)
 are fed to one planner in turn, with a moving pose so the progress tracker and strategy memory
-do their full work. Prints p50/p99/max per resolution and one JSON object on the last line.
+do their full work; at 320x240 also with the depth image withheld (`offline-rgb`, heights
+judged from colour). Prints p50/p99/max per resolution and one JSON object on the last line.
 `--sim COURSE` also replays a MuJoCo episode of that course (320x240 head frames, the map
 filling as it goes).
 Aim (issue 6): p99 <= 20 ms at 320x240. Never fails on timing.
@@ -22,7 +23,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from planner.offline import OfflinePlanner
+from planner.offline import OfflinePlanner, OfflineSettings
 from planner.skills import load_skill_table
 from tests.offline import synthetic as syn
 from vlmpc_types import ExecutionResult, Observation, Pose
@@ -45,10 +46,12 @@ def percentile(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
 
 
-def run(width: int, height: int, steps: int) -> dict[str, float]:
+def run(width: int, height: int, steps: int, depth: bool = True) -> dict[str, float]:
+    """Decision times over the synthetic scenes; `depth=False` withholds the depth image (the
+    `offline-rgb` method: heights judged from colour)."""
     camera = syn.intrinsics(width, height)
     frames = [syn.observation(boxes, camera=camera) for boxes in SCENES.values()]
-    planner = OfflinePlanner()
+    planner = OfflinePlanner(None if depth else OfflineSettings(use_depth=False))
     for frame in frames:  # warm-up: first calls allocate
         planner.decide_sync(frame)
     planner.reset()
@@ -56,7 +59,8 @@ def run(width: int, height: int, steps: int) -> dict[str, float]:
     for i in range(steps):
         frame = frames[i % len(frames)]
         pose = Pose(0.1 * i, 0.0, 0.05 * (i % 7))
-        observation = Observation(frame.rgb, float(i), i, frame.depth, pose, camera)
+        seen = frame.depth if depth else None
+        observation = Observation(frame.rgb, float(i), i, seen, pose, camera)
         started, started_cpu = time.perf_counter(), time.thread_time()
         planner.decide_sync(observation)
         times.append((time.perf_counter() - started) * 1000)
@@ -119,11 +123,12 @@ def main() -> None:
     parser.add_argument("--sim", action="append", default=[], help="also replay this course")
     args = parser.parse_args()
     results: dict[str, dict[str, float]] = {}
-    for width, height in ((320, 240), (640, 480)):
-        figures = run(width, height, args.steps)
-        results[f"{width}x{height}"] = figures
+    for width, height, depth in ((320, 240, True), (640, 480, True), (320, 240, False)):
+        figures = run(width, height, args.steps, depth)
+        name = f"{width}x{height}" + ("" if depth else " no depth")
+        results[name] = figures
         print(
-            f"{width}x{height}: decide p50 {figures['p50_ms']:.2f} ms, "
+            f"{name}: decide p50 {figures['p50_ms']:.2f} ms, "
             f"p99 {figures['p99_ms']:.2f} ms, max {figures['max_ms']:.2f} ms "
             f"over {args.steps} steps (thread CPU time p50 {figures['cpu_p50_ms']:.2f} ms, "
             f"p99 {figures['cpu_p99_ms']:.2f} ms)"
