@@ -1,6 +1,8 @@
 # `make run` and `make test` do all the set-up on a fresh Debian machine with Python 3.11:
 # system libraries through apt-get (only when missing, only as root), a venv in .venv, the
-# project installed editable with its test extras. The stamp file keeps repeat runs fast.
+# project installed editable with its test extras, every package at the version constraints.txt
+# pins (a seed means the same course and episode only with the same MuJoCo, NumPy, OpenCV...).
+# The stamp file keeps repeat runs fast.
 
 PYTHON ?= python3
 VENV := .venv
@@ -23,7 +25,7 @@ test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q -n 2 --dist worksteal
 
 # Builds docker/Dockerfile with buildah (no Docker engine, no registry needed) and runs the
 # image: health, a sim episode, PostgreSQL via the compose file. See docs/deployment.md.
@@ -46,10 +48,10 @@ sysdeps:
 	  fi; \
 	fi
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	$(MAKE) sysdeps
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install -q --disable-pip-version-check -e '.[dev]'
+	$(BIN)/pip install -q --disable-pip-version-check -c constraints.txt -e '.[dev]'
 	# Unitree's compiled binding is a test peer for the Go1 codec; its metadata pins
 	# dependencies it does not need, hence --no-deps.
 	$(BIN)/pip install -q --disable-pip-version-check --no-deps unitree-legged-sdk==3.8.20231105

@@ -20,15 +20,16 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     VLMPC_SERVER__PORT=8000
 
 WORKDIR /app
-COPY pyproject.toml README.md alembic.ini ./
+COPY pyproject.toml constraints.txt README.md alembic.ini ./
 COPY vlmpc_types ./vlmpc_types
 COPY planner ./planner
 COPY robot_driver ./robot_driver
 COPY server ./server
 COPY migrations ./migrations
 COPY web ./web
-# Editable install: the service finds web/ and migrations/ beside its packages in /app.
-RUN pip install -e ".[realsense]"
+# Editable install: the service finds web/ and migrations/ beside its packages in /app; every
+# package at the version constraints.txt pins, as `make run` installs them.
+RUN pip install -c constraints.txt -e ".[realsense]"
 
 RUN useradd --create-home --uid 10001 vlmpc \
  && mkdir -p /data \

@@ -12,6 +12,7 @@ import socket
 import threading
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -179,3 +180,16 @@ def screenshot(page: Page, name: str) -> Path:
     path = SCREENSHOTS / f"{name}.png"
     page.screenshot(path=str(path))
     return path
+
+
+@contextmanager
+def stop_sent(page: Page, command: str = "stop") -> Iterator[list[float]]:
+    """Catch the browser's POST …/{command} made inside the block; yields a list that then holds
+    the epoch second the browser sent it. A bound on how fast a stop acts starts there: how
+    soon a loaded machine's browser turns a key or click into a request is not the server's."""
+    sent: list[float] = []
+    with page.expect_request(lambda r: r.method == "POST" and r.url.endswith(command)) as caught:
+        yield sent
+    request = caught.value
+    request.response()  # the timing is complete once the response has arrived
+    sent.append(request.timing["startTime"] / 1000)

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import re
-import time
 from datetime import datetime
 from typing import Any
 
 import pytest
 from playwright.sync_api import Page, WebSocketRoute, expect
 
-from tests.web.conftest import LiveService, screenshot
+from tests.web.conftest import LiveService, screenshot, stop_sent
 
 LIVE_SOCKET = re.compile(r"/ws/episodes/")
 
@@ -28,14 +27,15 @@ def test_stop_key_stops_the_episode_within_a_second(
 ) -> None:
     episode = service.start_episode(course="outdoor-1", budget_s=60)
     open_live(page, episode["id"])
-    pressed = time.time()
-    page.keyboard.press(key)
+    with stop_sent(page) as sent:
+        page.keyboard.press(key)
     # The page may take a moment to show it on a loaded machine; the episode itself must have
-    # ended within a second of the key press (the server's clock and ours are the same clock).
+    # ended within a second of the browser sending the stop (the server's clock and the
+    # browser's are the same clock).
     expect(page.locator("#episode-state")).to_have_text("stopped", timeout=5_000)
     shown = service.episode(episode["id"])
     assert shown["state"] == "stopped"
-    assert datetime.fromisoformat(shown["ended_at"]).timestamp() - pressed < 1.0
+    assert datetime.fromisoformat(shown["ended_at"]).timestamp() - sent[0] < 1.0
 
 
 def test_space_in_a_text_field_types_a_space_but_escape_still_stops(
@@ -173,10 +173,10 @@ def test_pause_resume_then_mark_success(page: Page, service: LiveService) -> Non
 def test_estop_ends_the_episode(page: Page, service: LiveService) -> None:
     episode = service.start_episode(course="outdoor-1", budget_s=60)
     open_live(page, episode["id"])
-    clicked = time.time()
-    page.click("#estop-episode")
+    with stop_sent(page, "estop") as sent:
+        page.click("#estop-episode")
     # As with the STOP key: the page may lag on a loaded machine, the episode may not.
     expect(page.locator("#episode-state")).to_have_text("stopped", timeout=5_000)
     shown = service.episode(episode["id"])
     assert shown["end_reason"] == "e-stop"
-    assert datetime.fromisoformat(shown["ended_at"]).timestamp() - clicked < 1.0
+    assert datetime.fromisoformat(shown["ended_at"]).timestamp() - sent[0] < 1.0

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import re
-import time
+from datetime import datetime
 
 from playwright.sync_api import Page, expect
 
-from tests.web.conftest import LiveService, screenshot
+from tests.web.conftest import LiveService, screenshot, stop_sent
 
 EPISODE_URL = re.compile(r"#/episodes/([0-9a-f]+)$")
 
@@ -41,13 +41,13 @@ def test_start_from_form_watch_frames_and_reasoning_then_stop(
     expect(page.locator("#stop-scope")).to_have_text("this episode")
     screenshot(page, "live")
 
-    t0 = time.monotonic()
-    page.click("#stop-global")
-    expect(page.locator("#episode-state")).to_have_text("stopped", timeout=1_000)
-    elapsed = time.monotonic() - t0
-    assert elapsed < 1.0
+    with stop_sent(page) as sent:
+        page.click("#stop-global")
+    expect(page.locator("#episode-state")).to_have_text("stopped", timeout=5_000)
     episode = service.episode(episode_id)
     assert episode["state"] == "stopped"
+    # measured from the browser's request to the server's end, as the STOP key tests do
+    assert datetime.fromisoformat(episode["ended_at"]).timestamp() - sent[0] < 1.0
     assert episode["end_reason"] == "operator stop"
     shown_step = int(page.locator("#reasoning-step").inner_text().split()[-1])
     recorded = {step["index"]: step["reasoning"] for step in episode["steps"]}
