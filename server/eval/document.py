@@ -4,8 +4,11 @@
 (the tests validate every document a sweep writes against it). A document holds:
 
 - `provenance`: vlmpc's version and git revision, Python and the key packages' versions, the
-  machine (CPU count, OS), and the settings that matter for the figures — skill table, history
-  policies, budget, the prompt set's hash, the runner's caps and the statistics' parameters.
+  machine (`server.eval.machine`: CPU model and count, OS, NumPy's SIMD targets, OpenBLAS's
+  core type, the environment variables that change them), and the settings that matter for
+  the figures — skill table, task, history policies, budget, the prompt set's hash, the
+  runner's step cap and caps, and the statistics' parameters (`vlmpc eval verify` re-runs the
+  trials under the recorded ones).
 - `courses`: each course's file hash (sha256 of its TOML), origin and witness when it has one.
 - `cells` and `averages` (`server.eval.cells.Row.to_dict`), `cost`, and every trial.
 
@@ -18,7 +21,6 @@ from __future__ import annotations
 import hashlib
 import importlib.metadata
 import json
-import os
 import platform
 import subprocess
 from importlib import resources
@@ -28,6 +30,7 @@ from typing import Any
 from planner.pricing import Price, PriceTable
 from server.eval import stats
 from server.eval.cost import record_usd
+from server.eval.machine import machine_info
 from server.eval.plan import SweepSpec, Trial
 from server.eval.report import write_report
 from server.eval.results import StepPoint, TrialRecord
@@ -86,7 +89,7 @@ def git_revision() -> str | None:
     return f"{head}-dirty" if dirty else head
 
 
-def _data_file_hash(package: str, folder: str, name: str) -> str | None:
+def data_file_hash(package: str, folder: str, name: str) -> str | None:
     """sha256 of a shipped data file by preset name, or of a user's file by path."""
     resource = resources.files(package).joinpath(folder, f"{name}.toml")
     if resource.is_file():
@@ -104,7 +107,7 @@ def course_info(name: str, settings: Settings) -> dict[str, Any]:
     if isinstance(entry.source, Path):
         digest: str | None = sha256_text(entry.source.read_text(encoding="utf-8"))
     else:
-        digest = _data_file_hash("robot_driver.sim", "courses", entry.source)
+        digest = data_file_hash("robot_driver.sim", "courses", entry.source)
     return {
         "name": name,
         "sha256": digest,
@@ -139,18 +142,16 @@ def provenance(
         "git_revision": git_revision(),
         "python": platform.python_version(),
         "packages": {name: _version(name) for name in KEY_PACKAGES},
-        "machine": {
-            "cpu_count": os.cpu_count(),
-            "os": platform.platform(),
-            "machine": platform.machine(),
-        },
+        "machine": machine_info(),
         "settings": {
             "skill_table": skill_table,
-            "skill_table_sha256": _data_file_hash("planner", "data/skills", skill_table),
+            "skill_table_sha256": data_file_hash("planner", "data/skills", skill_table),
             "history_policies": list(spec.histories),
             "budget_s": spec.budget_s,
             "prompts": DEFAULT_PROMPTS,
-            "prompts_sha256": _data_file_hash("planner", "data/prompts", DEFAULT_PROMPTS),
+            "prompts_sha256": data_file_hash("planner", "data/prompts", DEFAULT_PROMPTS),
+            "task": settings.defaults.task,
+            "random_magnitude": settings.models.random_magnitude,
             "max_steps": runner.max_steps,
             "max_consecutive_failures": runner.max_consecutive_failures,
             "caps": {
@@ -183,13 +184,16 @@ def document_extra(
 
 # ------------------------------------------------------------------------------ reading back
 def load(folder: Path) -> dict[str, Any]:
-    path = folder / RESULTS_FILE
+    """The results document in `folder` (a sweep's out folder) or the file `folder` names."""
+    path = folder if folder.is_file() else folder / RESULTS_FILE
     if not path.is_file():
         raise DocumentError(f"{folder}: no {RESULTS_FILE}")
     try:
         document: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise DocumentError(f"{path}: not valid JSON: {exc}") from exc
+    if not isinstance(document, dict):
+        raise DocumentError(f"{path}: not a results document (a JSON object)")
     version = document.get("schema_version")
     if version != SCHEMA_VERSION:
         raise DocumentError(
@@ -246,8 +250,11 @@ def record_of(data: dict[str, Any]) -> TrialRecord:
 
 def rerender(folder: Path, *, plots: bool = True, settings: Settings | None = None) -> Path:
     """Write results.md, results.csv (and the plots) again from the folder's results.json;
-    the plots read the courses from the course folders `settings` name."""
+    the plots read the courses from the course folders `settings` name. `folder` may also
+    name the results.json itself; the files are written beside it."""
     document = load(folder)
+    if folder.is_file():
+        folder = folder.parent
     spec = spec_of(document)
     records = [record_of(t) for t in document["trials"]]
     courses = document.get("courses", [])
