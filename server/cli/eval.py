@@ -5,11 +5,13 @@
     vlmpc eval --suite generated --count 50 --seed-base 1000 --trials 1 --out runs/gen
     vlmpc eval compare runs/a runs/b [--json]
     vlmpc eval report runs/t1
+    vlmpc eval verify docs/results/reference/results.json [--trials 4] [--json]
     vlmpc replay EPISODE --method vlm-pc --model openai:gpt-4o
     vlmpc export EPISODE --format mp4 -o episode.mp4   (jsonl, mp4, rrd, mcap)
     vlmpc export OUT_DIR --format rrd -o sweep.rrd     (every episode of a sweep)
 
-All three use the database the settings name (`--data-dir` for the default SQLite one).
+All three use the database the settings name (`--data-dir` for the default SQLite one);
+`eval verify` re-runs a results file's trials into a scratch database of its own.
 """
 
 from __future__ import annotations
@@ -25,15 +27,17 @@ from server.eval.paper import PAPER_COURSES
 
 
 def register(app: typer.Typer) -> None:
-    """Add the three commands to the main app (`eval` with its `compare` and `report`)."""
+    """Add the three commands to the main app (`eval` with `compare`, `report`, `verify`)."""
     group = typer.Typer(
         invoke_without_command=True,
         no_args_is_help=False,
-        help="Run a sweep (no subcommand), compare two sweeps, or re-render a report.",
+        help="Run a sweep (no subcommand), compare two sweeps, re-render a report, or "
+        "verify that this machine reproduces a results file.",
     )
     group.callback()(eval_sweep)
     group.command("compare")(compare)
     group.command("report")(report)
+    group.command("verify")(verify)
     app.add_typer(group, name="eval")
     app.command("replay")(replay)
     app.command("export")(export)
@@ -198,6 +202,61 @@ def report(
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from exc
     typer.echo(f"wrote {written}")
+
+
+def verify(
+    results: Path = typer.Argument(
+        ..., metavar="RESULTS", help="A results.json written by `vlmpc eval` (or its out folder)."
+    ),
+    trials: int = typer.Option(
+        None, "--trials", help="Re-run only the first N trials (the file's order)."
+    ),
+    replay_replies: Path = typer.Option(
+        None, "--replay-replies", help="Re-run model methods from this reply cache (else skip)."
+    ),
+    data_dir: Path = typer.Option(
+        None, "--data-dir", help="Data folder whose course folder the file's courses are in."
+    ),
+    workers: int = typer.Option(2, help="Local worker processes."),
+    out: Path = typer.Option(
+        None, "--out", help="Keep the re-run's database and frames in DIR (default: removed)."
+    ),
+    as_json: bool = typer.Option(False, "--json", help="End with one JSON object."),
+) -> None:
+    """Re-run a results file's trials here; exit 0 when all match, 1 on a difference."""
+    from rich.console import Console
+
+    from server.eval.machine import machine_info
+    from server.eval.rerun import passed, run_checks, totals, verify_result
+    from server.eval.verify import VerifyError, plan_verify
+    from server.eval.verify_view import machine_lines, note_lines, summary_line, verify_table
+
+    try:
+        plan = plan_verify(
+            results, settings_with(data_dir=data_dir), limit=trials, replay=replay_replies
+        )
+        checks = run_checks(plan, workers=workers, out=out)
+    except VerifyError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from exc
+    except KeyboardInterrupt:
+        typer.echo("interrupted: nothing verified", err=True)
+        raise typer.Exit(130) from None
+    here = machine_info()
+    # a log or a pipe gets whole rows, not a table squeezed into 80 columns
+    console = Console(width=None if sys.stdout.isatty() else 120)
+    for line in machine_lines(plan.recorded_machine, here):
+        console.print(line, highlight=False, markup=False, soft_wrap=True)
+    console.print(verify_table(checks, f"vlmpc eval verify {results}"))
+    for line in note_lines(checks):
+        console.print(line, highlight=False, markup=False, soft_wrap=True)
+    ok = passed(checks)
+    console.print(summary_line(totals(checks), ok), highlight=False, markup=False, soft_wrap=True)
+    if as_json:
+        sys.stdout.flush()
+        sys.stdout.write(json.dumps(verify_result(plan, checks, here)) + "\n")
+    if not ok:
+        raise typer.Exit(1)
 
 
 def replay(

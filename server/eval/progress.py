@@ -38,6 +38,7 @@ class SweepProgress:
         already_done: int = 0,
         already_succeeded: int = 0,
         console: Console | None = None,
+        label: str = "sweep",
     ) -> None:
         self.manifest = manifest
         self.console = console or Console(stderr=True)
@@ -46,7 +47,7 @@ class SweepProgress:
         self.count = 0
         self.errors = 0
         self._progress = Progress(
-            TextColumn("[bold]sweep"),
+            TextColumn(f"[bold]{label}"),
             BarColumn(),
             MofNCompleteColumn(),
             TextColumn("running {task.fields[running]}"),

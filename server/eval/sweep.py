@@ -95,14 +95,19 @@ def absolute(settings: Settings) -> Settings:
     return settings.model_copy(update={"data_dir": settings.data_dir.resolve()})
 
 
-async def prepare(settings: Settings, trials: list[Trial], manifest: Manifest) -> set[str]:
-    """Bring the schema to head, close this sweep's stale episodes; return the finished keys."""
+async def ensure_database(settings: Settings) -> None:
+    """Bring the schema to head (SQLite) or check it is there (others)."""
     url = settings.resolved_database_url
     engine = make_engine(url)
     try:
         await ensure_schema(engine, auto_upgrade=is_sqlite(url))
     finally:
         await engine.dispose()
+
+
+async def prepare(settings: Settings, trials: list[Trial], manifest: Manifest) -> set[str]:
+    """Bring the schema to head, close this sweep's stale episodes; return the finished keys."""
+    await ensure_database(settings)
     keys = {t.key for t in trials}
     async with open_sessions(settings) as sessions:
         finished = manifest.episode_ids(trials)
