@@ -307,6 +307,30 @@ def _check_courses(
             )
 
 
+def _generate_missing(document: dict[str, Any], names: list[str], settings: Settings) -> Settings:
+    """Settings that also offer the generated courses this machine lacks, made here from their
+    seeds as `--suite generated` makes them: the hash check after it then also proves that
+    the generator gives this machine the same file."""
+    from robot_driver.sim.generator import GENERATOR_VERSION, SETTINGS
+    from server.eval.suites import expand_suite
+
+    recorded = {c.get("name"): c for c in document.get("courses") or [] if isinstance(c, dict)}
+    for name in names:
+        origin = (recorded.get(name) or {}).get("origin") or {}
+        seed = origin.get("seed")
+        own_draw = name in {f"gen{GENERATOR_VERSION}-{kind}-{seed}" for kind in SETTINGS}
+        if origin.get("kind") != "generated" or not isinstance(seed, int) or not own_draw:
+            continue
+        try:
+            course_info(name, settings)
+        except ServiceError:
+            try:
+                settings = expand_suite("generated", settings, count=1, seed_base=seed).settings
+            except Exception as exc:  # SweepError: the generator failed for this seed
+                raise VerifyError(f"course {name!r}: generating seed {seed} failed: {exc}") from exc
+    return settings
+
+
 def plan_verify(
     path: Path, base: Settings, *, limit: int | None = None, replay: Path | None = None
 ) -> VerifyPlan:
@@ -345,5 +369,6 @@ def plan_verify(
     if pending:
         _check_skill_table(path, document)
         courses = list(dict.fromkeys(c.trial.course for c in pending))
+        settings = _generate_missing(document, courses, settings)
         _check_courses(path, document, courses, settings)
     return VerifyPlan(path, document, selected, settings)
