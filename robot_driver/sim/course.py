@@ -5,8 +5,11 @@ colour, kind-specific fields) and randomisation ranges (± jitter of x, y, yaw a
 each kind takes and looks like is the kinds table's (`obstacles.KINDS`), not this module's.
 Obstacles sharing a `group` move together, so a gap between stools keeps its width. Key
 viewpoints (`[[examples]]`) carry the best command there, for VLM-PC+IC's labelled images.
-Loading names the offending field on error (`CourseError`). Shipped courses live in
-`robot_driver/sim/courses/`; `load_course` takes such a name or a path.
+Loading names the offending field and the rule on error (`CourseError`): every number is finite
+and in range (`course_limits`), and each obstacle's size and fields fit its kind
+(`obstacle_rules`), so a course that loads also places, builds and maps. Shipped courses live
+in `robot_driver/sim/courses/`; `load_course` takes such a name or a path, `parse_course` the
+text of one (an upload).
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import (
@@ -27,58 +30,90 @@ from pydantic import (
     model_validator,
 )
 
-from robot_driver.sim.obstacles import KINDS, KindFields, KindName, check_kind_fields
+from robot_driver.sim import course_limits as lim
+from robot_driver.sim.course_limits import Coord, JitterM, Label, Seed, Text, Title, Unit, Yaw
+from robot_driver.sim.obstacle_rules import RuleError
+from robot_driver.sim.obstacles import KINDS, KindFields, KindName, Length, check_kind_fields, parts
 from robot_driver.sim.placed import PlacedObstacle
 from vlmpc_types import Magnitude, Pose, Skill
-from vlmpc_types.datafiles import describe_validation_error, read_toml
+from vlmpc_types.datafiles import parse_toml, read_toml
 
-Positive = Annotated[float, Field(gt=0)]
-Unit = Annotated[float, Field(ge=0, le=1)]
+MAX_PROBLEMS = 10  # an error message lists at most this many
 
 
 class CourseError(ValueError):
-    """A course that cannot be used; the message names the file and the field."""
+    """A course that cannot be used; the message names the file, the field and the rule.
+    `field` is the first field at fault (`obstacles.2.size.2`), None for the file itself."""
+
+    def __init__(self, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.field = field
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
-class Jitter(_Strict):
-    """± ranges drawn uniformly per trial (metres, degrees, colour channel)."""
+class GoalJitter(_Strict):
+    """± ranges of the toy's position drawn per trial (metres); its heading is not drawn."""
 
-    x: Annotated[float, Field(ge=0)] = 0.0
-    y: Annotated[float, Field(ge=0)] = 0.0
+    subject: ClassVar[str] = "the toy"
+    x: JitterM = 0.0
+    y: JitterM = 0.0
+
+    @model_validator(mode="before")
+    @classmethod
+    def _only_what_is_drawn(cls, data: Any) -> Any:
+        """An obstacle's jitter field here would be ignored: say so instead."""
+        if isinstance(data, dict):
+            for name in ("yaw_deg", "colour"):
+                if name in data and name not in cls.model_fields:
+                    drawn = ", ".join(cls.model_fields)
+                    raise RuleError(
+                        name, f"{name} is not drawn for {cls.subject}; its random takes {drawn}"
+                    )
+        return data
+
+
+class StartJitter(GoalJitter):
+    """± ranges of the start pose (metres, degrees)."""
+
+    subject: ClassVar[str] = "the start"
     yaw_deg: Annotated[float, Field(ge=0, le=180)] = 0.0
+
+
+class Jitter(StartJitter):
+    """± ranges of an obstacle drawn per trial (metres, degrees, colour channel)."""
+
     colour: Annotated[float, Field(ge=0, le=0.5)] = 0.0
 
 
 class StartSpec(_Strict):
-    x: float = 0.0
-    y: float = 0.0
-    yaw_deg: float = 0.0
-    random: Jitter = Jitter()
+    x: Coord = 0.0
+    y: Coord = 0.0
+    yaw_deg: Yaw = 0.0
+    random: StartJitter = StartJitter()
 
 
 class GoalSpec(_Strict):
-    x: float
-    y: float
-    yaw_deg: float = 0.0
-    random: Jitter = Jitter()
+    x: Coord
+    y: Coord
+    yaw_deg: Yaw = 0.0
+    random: GoalJitter = GoalJitter()
 
 
 class _ObstacleBase(_Strict):
     """The fields every kind has."""
 
     kind: KindName
-    name: str = ""
-    x: float
-    y: float
-    z: float = 0.0
-    yaw_deg: float = 0.0
-    size: tuple[Positive, Positive, Positive]
+    name: Label = ""
+    x: Coord
+    y: Coord
+    z: lim.Height = 0.0
+    yaw_deg: Yaw = 0.0
+    size: tuple[Length, Length, Length]
     colour: tuple[Unit, Unit, Unit] | None = None
-    group: str | None = None
+    group: Label | None = None
     random: Jitter | None = None
 
 
@@ -88,7 +123,7 @@ class ObstacleSpec(KindFields, _ObstacleBase):
 
     @model_validator(mode="after")
     def _fields_fit_kind(self) -> ObstacleSpec:
-        check_kind_fields(self.kind, self.size[2], self)
+        check_kind_fields(self.kind, self.size, self)
         return self
 
 
@@ -96,11 +131,11 @@ class ExampleSpec(_Strict):
     """A key viewpoint and the best command(s) there (one or two skills)."""
 
     best: list[Skill] = Field(min_length=1, max_length=2)
-    x: float
-    y: float
-    yaw_deg: float = 0.0
+    x: Coord
+    y: Coord
+    yaw_deg: Yaw = 0.0
     posture: Literal["walk", "crawl", "climb"] = "walk"
-    note: str = ""
+    note: Title = ""
 
     @field_validator("best", mode="before")
     @classmethod
@@ -114,9 +149,9 @@ class OriginSpec(_Strict):
     """Where a course came from: written by hand, or by the generator (version + seed)."""
 
     kind: Literal["hand-written", "generated"] = "hand-written"
-    generator_version: int | None = None
-    seed: int | None = None
-    challenges: list[str] = Field(default_factory=list)
+    generator_version: Seed | None = None
+    seed: Seed | None = None
+    challenges: list[Label] = Field(default_factory=list, max_length=16)
 
 
 class WitnessSpec(_Strict):
@@ -126,9 +161,9 @@ class WitnessSpec(_Strict):
     (and `vlmpc courses check --seed`) places the course with.
     """
 
-    skills: list[str] = Field(min_length=1)
-    skill_seconds: Annotated[float, Field(ge=0)]
-    layout_seed: int | None = None
+    skills: list[Label] = Field(min_length=1, max_length=lim.MAX_WITNESS_SKILLS)
+    skill_seconds: Annotated[float, Field(ge=0, le=lim.BUDGET_S[1])]
+    layout_seed: Seed | None = None
 
     @field_validator("skills")
     @classmethod
@@ -144,21 +179,35 @@ class WitnessSpec(_Strict):
 
 class CourseFile(_Strict):
     name: str = Field(min_length=1, max_length=64, pattern=r"^[a-z0-9][a-z0-9-]*$")
-    title: str = ""
-    description: str = ""
+    title: Title = ""
+    description: Text = ""
     setting: Literal["indoor", "outdoor"]
-    task: str = "reach the red chew toy"
-    success_radius: Positive = 0.4
-    budget_s: Positive = 100.0
-    bounds: tuple[float, float, float, float] = (-1.0, 6.0, -3.0, 3.0)
+    task: Title = "reach the red chew toy"
+    success_radius: Annotated[
+        float, Field(ge=lim.SUCCESS_RADIUS_M[0], le=lim.SUCCESS_RADIUS_M[1])
+    ] = 0.4
+    budget_s: Annotated[float, Field(ge=lim.BUDGET_S[0], le=lim.BUDGET_S[1])] = 100.0
+    bounds: tuple[Coord, Coord, Coord, Coord] = (-1.0, 6.0, -3.0, 3.0)
     random: Jitter = Jitter()
     start: StartSpec = StartSpec()
     goal: GoalSpec
-    obstacles: list[ObstacleSpec] = Field(default_factory=list)
-    examples: list[ExampleSpec] = Field(default_factory=list)
+    obstacles: list[ObstacleSpec] = Field(default_factory=list, max_length=lim.MAX_OBSTACLES)
+    examples: list[ExampleSpec] = Field(default_factory=list, max_length=lim.MAX_EXAMPLES)
     #: absent: a hand-written course
     origin: OriginSpec | None = None
     witness: WitnessSpec | None = None
+
+    @model_validator(mode="after")
+    def _course_rules(self) -> CourseFile:
+        """The map bounds make sense and show start, goal and examples; the obstacles are not
+        too many geoms to build."""
+        lim.check_bounds(self.bounds)
+        lim.check_inside(self.bounds, "start", self.start.x, self.start.y)
+        lim.check_inside(self.bounds, "goal", self.goal.x, self.goal.y)
+        for i, example in enumerate(self.examples):
+            lim.check_inside(self.bounds, f"examples.{i}", example.x, example.y)
+        lim.check_parts([parts(ob.kind, ob.size, ob) for ob in self.obstacles])
+        return self
 
     @property
     def generated(self) -> bool:
@@ -216,10 +265,34 @@ def load_course_file(name_or_path: str | Path) -> CourseFile:
         kind="course",
         error=CourseError,
     )
+    return validate_course(data, source)
+
+
+def parse_course(text: str, source: str = "course") -> CourseFile:
+    """Validate a course file's text (an upload); CourseError names `source` and the field."""
+    return validate_course(parse_toml(text, source, CourseError), source)
+
+
+def validate_course(data: dict[str, Any], source: str) -> CourseFile:
+    """The parsed file as a course, or CourseError listing each problem with its field."""
     try:
         return CourseFile.model_validate(data)
     except ValidationError as exc:
-        raise CourseError(describe_validation_error(exc, source)) from exc
+        problems = [_problem(error) for error in exc.errors()]
+        listed = "; ".join(f"{field or '(file)'}: {why}" for field, why in problems[:MAX_PROBLEMS])
+        if len(problems) > MAX_PROBLEMS:
+            listed += f"; and {len(problems) - MAX_PROBLEMS} more"
+        raise CourseError(f"{source}: {listed}", field=problems[0][0] or None) from exc
+
+
+def _problem(error: Any) -> tuple[str, str]:
+    """(field path, what is wrong): a rule's own field (`RuleError`) joins the path it was
+    raised at (an obstacle's `size.2`), and its message stands without pydantic's prefix."""
+    loc = [str(part) for part in error["loc"]]
+    cause = error.get("ctx", {}).get("error")
+    if isinstance(cause, RuleError):
+        return ".".join([*loc, cause.field]), str(cause)
+    return ".".join(loc), str(error["msg"])
 
 
 def _draw(rng: np.random.Generator | None, half_range: float) -> float:
@@ -277,12 +350,17 @@ def place(spec: CourseFile, rng: np.random.Generator | None, seed: int | None = 
     )
 
 
+def place_seeded(spec: CourseFile, seed: int | None) -> Course:
+    """`spec` placed as an episode with `seed` places it; nominal for None."""
+    return place(spec, None if seed is None else np.random.default_rng(seed), seed)
+
+
 def load_course(
     name_or_path: str | Path, seed: int | None = None, rng: np.random.Generator | None = None
 ) -> Course:
     """Load and place a course: jittered by `rng` (or a fresh one from `seed`), nominal if both
     are None."""
     spec = load_course_file(name_or_path)
-    if rng is None and seed is not None:
-        rng = np.random.default_rng(seed)
+    if rng is None:
+        return place_seeded(spec, seed)
     return place(spec, rng, seed)

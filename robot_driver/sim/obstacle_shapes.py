@@ -28,6 +28,16 @@ BOX, CYL, SPHERE, CAPSULE, ELLIPSOID = (
     mujoco.mjtGeom.mjGEOM_ELLIPSOID,
 )
 TOY_RGB = (0.86, 0.05, 0.06)
+#: What a builder uses for a kind field the course leaves out (`obstacle_rules` checks with it).
+DEFAULTS = {"gap": 0.24, "seat_height": 0.45, "spacing": 0.2, "blobs": 2, "top_length": 0.6}
+# Parts of fixed size, which the obstacle's size must leave room for (`obstacle_rules`).
+COUCH_ARM, COUCH_BACK = 0.14, 0.2  # arm width, back depth
+COUCH_FRAME = 0.12  # from the gap's top to the seat cushions' bottom
+COUCH_BACK_TOP = 0.05  # the back cushions stop this far below the top
+STOOL_SEAT = 0.05  # seat thickness
+BUSH_CELL = 0.45  # one leafy blob (and one canopy blob) per cell this wide
+BENCH_SEAT = 0.04  # seat slat thickness
+HILL_CRUST = 0.1  # thickness of the ramps and the top
 
 
 def _shade(rgb: Vec, factor: float) -> list[float]:
@@ -63,9 +73,10 @@ def _horizontal_y() -> list[float]:
 def couch(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -> None:
     """Seat over a gap (crawl under), back, arms; `closed_back` makes the space a dead end."""
     depth, width, height = ob.size
-    gap, seat_top = ob.param("gap", 0.24), ob.param("seat_height", 0.45)
-    rgb, arm, back = ob.colour, 0.14, 0.2
-    base_top = gap + 0.12  # frame + seat cushion bottom
+    gap = ob.param("gap", DEFAULTS["gap"])
+    seat_top = ob.param("seat_height", DEFAULTS["seat_height"])
+    rgb, arm, back = ob.colour, COUCH_ARM, COUCH_BACK
+    base_top = gap + COUCH_FRAME  # frame + seat cushion bottom
     inner = width / 2 - arm
     _geom(
         body,
@@ -109,8 +120,8 @@ def couch(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) ->
         _geom(
             body,
             BOX,
-            (depth / 2 - back - 0.06, side * inner / 2, (seat_top + height - 0.05) / 2),
-            (0.06, inner / 2 - 0.02, (height - 0.05 - seat_top) / 2),
+            (depth / 2 - back - 0.06, side * inner / 2, (seat_top + height - COUCH_BACK_TOP) / 2),
+            (0.06, inner / 2 - 0.02, (height - COUCH_BACK_TOP - seat_top) / 2),
             _shade(rgb, 1.05),
         )
 
@@ -143,14 +154,14 @@ def stool(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) ->
     """A four-legged stool: a round seat on splayed legs with a footrest ring."""
     diameter, _, height = ob.size
     r = diameter / 2
-    _geom(body, CYL, (0, 0, height - 0.025), (r, 0.025), ob.colour)
+    _geom(body, CYL, (0, 0, height - STOOL_SEAT / 2), (r, STOOL_SEAT / 2), ob.colour)
     for k in range(4):
         a = math.pi / 4 + k * math.pi / 2
         _geom(
             body,
             CYL,
-            (0.8 * r * math.cos(a), 0.8 * r * math.sin(a), (height - 0.05) / 2),
-            (0.02, (height - 0.05) / 2),
+            (0.8 * r * math.cos(a), 0.8 * r * math.sin(a), (height - STOOL_SEAT) / 2),
+            (0.02, (height - STOOL_SEAT) / 2),
             _shade(ob.colour, 0.7),
         )
     for k in range(4):
@@ -178,14 +189,14 @@ def bush(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -> 
         group=GROUP_HULL,
     )
     # leafy blobs on a jittered grid so the clump has no holes, plus `blobs` extra on top
-    nx, ny = max(1, math.ceil(depth / 0.45)), max(1, math.ceil(width / 0.45))
+    nx, ny = max(1, math.ceil(depth / BUSH_CELL)), max(1, math.ceil(width / BUSH_CELL))
     rx, ry = depth / nx * 0.75 + 0.05, width / ny * 0.75 + 0.05
     cells = [
         ((i + 0.5) * depth / nx - depth / 2, (j + 0.5) * width / ny - width / 2, False)
         for i in range(nx)
         for j in range(ny)
     ]
-    extra = int(ob.param("blobs", 2))
+    extra = int(ob.param("blobs", DEFAULTS["blobs"]))
     cells += [
         (rng.uniform(-depth / 3, depth / 3), rng.uniform(-width / 3, width / 3), True)
         for _ in range(extra)
@@ -235,7 +246,7 @@ def log(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -> N
 def bamboo(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -> None:
     """A stand of bamboo stems too close together to pass, with leaves on top."""
     depth, width, height = ob.size
-    spacing = ob.param("spacing", 0.2)
+    spacing = ob.param("spacing", DEFAULTS["spacing"])
     nx, ny = max(1, round(depth / spacing)), max(1, round(width / spacing))
     for i in range(nx):
         for j in range(ny):
@@ -259,7 +270,7 @@ def bamboo(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -
 def bench(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -> None:
     """A park bench: slatted seat over a gap (crawl under), end legs, a backrest."""
     depth, width, height = ob.size
-    gap, seat = ob.param("gap", 0.24), 0.04
+    gap, seat = ob.param("gap", DEFAULTS["gap"]), BENCH_SEAT
     for k in range(3):
         x = -depth / 2 + (k + 0.5) * depth / 3
         _geom(body, BOX, (x, 0, gap + seat / 2), (depth / 6 - 0.01, width / 2, seat / 2), ob.colour)
@@ -309,11 +320,11 @@ def slab(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -> 
 def hill(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -> None:
     """A dirt hill: a ramp up, a flat top, a ramp down (local x), as wide as `size[1]`."""
     length, width, height = ob.size
-    top = ob.param("top_length", 0.6)
+    top = ob.param("top_length", DEFAULTS["top_length"])
     ramp = (length - top) / 2
     slope = math.atan2(height, ramp)
     run = math.hypot(ramp, height)
-    thick = 0.1
+    thick = HILL_CRUST
     _geom(body, BOX, (0, 0, height - thick / 2), (top / 2, width / 2, thick / 2), ob.colour)
     for side in (-1, 1):
         angle = side * slope  # rotation about y: the up ramp rises towards +x

@@ -71,7 +71,8 @@ async def test_upload_errors_name_the_problem(served: LiveServer) -> None:
     bad = await post("/api/courses", content=bad_size, headers=auth)
     assert bad.status_code == 422
     detail = bad.json()["detail"][0]
-    assert detail["loc"] == ["body", "obstacles.0.size.1"] and "greater than 0" in detail["msg"]
+    assert detail["loc"] == ["body", "obstacles.0.size.1"]
+    assert "greater than or equal to 0.01" in detail["msg"]
     bad_kind = COURSE.format(name="mine").replace('"cushion"', '"trampoline"')
     kind = await post("/api/courses", content=bad_kind, headers=auth)
     assert kind.status_code == 422 and kind.json()["detail"][0]["loc"][-1] == "obstacles.0.kind"
