@@ -8,6 +8,11 @@ files named on the command line. One resolver for every command and the API.
   (validated; then offered under its name for this run via `with_course_files`).
 - `CourseCatalog.store(text)`: an uploaded course, validated and written into the first
   folder as `NAME.toml` (409 on a name clash, 422 naming the field, 413 when too big).
+- `CourseCatalog.delete(name)`: removes a course file from the first (upload) folder; shipped
+  courses, configured single files and other folders' files are refused (409).
+
+An invalid file in a folder is skipped (and logged once); asking for it by name (its file
+name, or the name it declares) is a 404 that says what is wrong with it.
 
 Files are read when asked and remembered by (path, size, mtime), so a folder is rescanned
 cheaply and a file dropped into it is offered at once.
@@ -18,19 +23,22 @@ from __future__ import annotations
 import functools
 import logging
 import os
+import re
 import tempfile
 import threading
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pydantic import ValidationError
-
-from robot_driver.sim.course import CourseError, CourseFile, course_names, load_course_file
+from robot_driver.sim.course import (
+    CourseError,
+    CourseFile,
+    course_names,
+    load_course_file,
+    parse_course,
+)
 from server.errors import BadRequestError, ConflictError, NotFoundError, PayloadTooLargeError
 from server.settings import Settings
-from vlmpc_types.datafiles import describe_validation_error
 
 log = logging.getLogger(__name__)
 
@@ -58,7 +66,7 @@ class CourseEntry:
         }
 
 
-_cache: dict[tuple[str, int, int], CourseFile | str] = {}
+_cache: dict[tuple[str, int, int], CourseFile | CourseError] = {}
 #: course files named on this process's command line: offered by every catalog of the process
 #: (e.g. to an eval's plots, which read courses by name); worker processes get them through
 #: their settings (`with_course_files`).
@@ -71,20 +79,20 @@ def _shipped(name: str) -> CourseFile:
     return load_course_file(name)
 
 
-def _read(path: Path) -> CourseFile | str:
+def _read(path: Path) -> CourseFile | CourseError:
     """The validated course in `path`, or why it is not one (cached by size and mtime)."""
     try:
         stat = path.stat()
     except OSError as exc:
-        return str(exc)
+        return CourseError(str(exc))
     key = (str(path.resolve()), stat.st_size, stat.st_mtime_ns)
     with _cache_lock:
         if key in _cache:
             return _cache[key]
     try:
-        result: CourseFile | str = load_course_file(path)
-    except CourseError as exc:
-        result = str(exc)
+        result: CourseFile | CourseError = load_course_file(path)
+    except (CourseError, OSError, UnicodeDecodeError) as exc:
+        result = exc if isinstance(exc, CourseError) else CourseError(f"{path}: {exc}")
     with _cache_lock:
         _cache[key] = result
     return result
@@ -129,9 +137,9 @@ class CourseCatalog:
         ]
         for path, kind in candidates:
             spec = _read(path)
-            if isinstance(spec, str):
+            if isinstance(spec, CourseError):
                 if kind == "file":
-                    raise BadRequestError(spec, field="course")
+                    raise BadRequestError(str(spec), field="course")
                 _warn_once(path, f"course folder: skipping {path}: {spec}")
                 continue
             if spec.name in out:
@@ -148,8 +156,22 @@ class CourseCatalog:
     def get(self, name: str) -> CourseEntry:
         entries = self.entries()
         if name not in entries:
+            broken = self._invalid(name, self.folders)
+            if broken is not None:
+                path, error = broken
+                raise NotFoundError(f"course {name!r} is not offered: {_reason(path, error)}")
             raise NotFoundError(f"no course {name!r}; choose one of {list(entries)}")
         return entries[name]
+
+    def _invalid(self, name: str, folders: list[Path]) -> tuple[Path, CourseError] | None:
+        """A file in `folders` that is not a valid course and is called `name` (NAME.toml, or
+        `name = "NAME"` inside), with what is wrong with it."""
+        for folder in folders:
+            for path in sorted(folder.glob("*.toml")):
+                error = _read(path)
+                if isinstance(error, CourseError) and name in (path.stem, _declared(path)):
+                    return path, error
+        return None
 
     def resolve(self, name_or_path: str | Path) -> CourseEntry:
         """A course by name, or a course file by path (CLI only; never for API input)."""
@@ -163,8 +185,8 @@ class CourseCatalog:
                 field="course",
             )
         spec = _read(path)
-        if isinstance(spec, str):
-            raise BadRequestError(spec, field="course")
+        if isinstance(spec, CourseError):
+            raise BadRequestError(str(spec), field="course")
         taken = entries.get(spec.name)
         if taken is not None and Path(taken.source).resolve() != path.resolve():
             if taken.spec != spec:
@@ -179,15 +201,9 @@ class CourseCatalog:
         if len(text.encode("utf-8")) > max_bytes:
             raise PayloadTooLargeError(f"course file over {max_bytes} bytes")
         try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise BadRequestError(f"not valid TOML: {exc}", field="body") from exc
-        try:
-            spec = CourseFile.model_validate(data)
-        except ValidationError as exc:
-            first = exc.errors()[0]
-            where = ".".join(str(p) for p in first["loc"]) or "body"
-            raise BadRequestError(describe_validation_error(exc, "course"), field=where) from exc
+            spec = parse_course(text)
+        except CourseError as exc:
+            raise BadRequestError(str(exc), field=exc.field or "body") from exc
         if spec.name in self.entries():
             raise ConflictError(f"a course named {spec.name!r} exists already")
         folder = self.upload_folder
@@ -205,6 +221,58 @@ class CourseCatalog:
             os.unlink(out.name)
         log.info("course %r uploaded to %s", spec.name, target)
         return CourseEntry(spec.name, spec, target, "folder")
+
+    def delete(self, name: str) -> Path:
+        """Remove the course file called `name` from the upload folder: a valid course of that
+        name, or else an invalid file there called so. What vlmpc ships, the configured
+        single files and other folders' files stay (ConflictError); unknown: NotFoundError."""
+        entry = self.entries().get(name)
+        if entry is not None:
+            where = {
+                "shipped": "ships with vlmpc",
+                "file": "is a single course file of the settings or the command line",
+            }.get(entry.kind)
+            path = Path(entry.source)
+            if where is None and path.parent.resolve() != self.folders[0].resolve():
+                where = "is in a course folder other than the upload folder"
+            if where is not None:
+                raise ConflictError(f"course {name!r} {where}: it cannot be deleted here")
+        else:
+            broken = self._invalid(name, self.folders[:1])
+            if broken is None:
+                raise NotFoundError(f"no course {name!r} in the course folder")
+            path = broken[0]
+        try:
+            path.unlink()
+        except FileNotFoundError as exc:
+            raise NotFoundError(f"no course {name!r} in the course folder") from exc
+        log.info("course %r deleted: %s", name, path)
+        return path
+
+
+def _reason(path: Path, error: CourseError) -> str:
+    """What is wrong with a folder file, naming the file but not the folder it is in."""
+    message = str(error)
+    prefix = f"{path}: "
+    return f"{path.name}: {message.removeprefix(prefix)}"
+
+
+_NAME_LINE = re.compile(r"""\s*name\s*=\s*["']([a-z0-9][a-z0-9-]*)["']""")
+
+
+def _declared(path: Path) -> str | None:
+    """The name a course file that does not load gives itself (a top-level `name = "…"`)."""
+    try:
+        with path.open(encoding="utf-8", errors="replace") as lines:
+            for line in lines:
+                if line.lstrip().startswith("["):
+                    return None  # past the top-level keys
+                found = _NAME_LINE.match(line)
+                if found:
+                    return found.group(1)
+    except OSError:
+        return None
+    return None
 
 
 def with_course_files(settings: Settings, files: list[Path]) -> Settings:

@@ -1,4 +1,5 @@
-"""Course files over REST: an overhead map picture, and uploads into the course folder.
+"""Course files over REST: an overhead map picture, uploads into the course folder, and
+deleting an uploaded course again.
 
 `GET /api/courses` and `GET /api/courses/{name}` (the list and the map data) live in
 `server.api.meta`. Only names from the catalog are ever opened (`server.courses`): no request
@@ -20,6 +21,7 @@ from server.api.services import Services
 from server.courses import CourseCatalog, CourseEntry
 from server.errors import BadRequestError, PayloadTooLargeError
 from server.schemas import CourseInfo, ErrorBody
+from server.settings import Settings
 
 router = APIRouter(tags=["meta"])
 Svc = Annotated[Services, Depends(services)]
@@ -31,10 +33,10 @@ _render_lock = threading.Lock()  # one MuJoCo render at a time: each costs a GL 
 def _render_map(entry: CourseEntry, seed: int | None, width: int) -> bytes:
     import cv2
 
-    from robot_driver.sim.course import load_course
+    from robot_driver.sim.course import place_seeded
     from robot_driver.sim.examples import CoursePictures
 
-    course = load_course(entry.source, seed=seed)
+    course = place_seeded(entry.spec, seed)  # the file as validated, not read again
     with _render_lock, CoursePictures(course, seed or 0, view_size=(width, width * 3 // 4)) as pic:
         rgb = pic.map()
     ok, png = cv2.imencode(".png", rgb[:, :, ::-1])
@@ -109,6 +111,36 @@ async def upload_course(svc: Svc, request: Request) -> dict[str, Any]:
     catalog = CourseCatalog.from_settings(svc.settings)
     entry = await asyncio.to_thread(catalog.store, text, limit)
     return CourseInfo(backend="sim", **_info(entry)).model_dump()
+
+
+@router.delete(
+    "/api/courses/{name}",
+    status_code=204,
+    response_class=Response,
+    dependencies=[Depends(require_token)],
+    responses={
+        401: {"model": ErrorBody, "description": "No token."},
+        404: {"model": ErrorBody, "description": "No such course in the course folder."},
+        409: {
+            "model": ErrorBody,
+            "description": "A shipped course, a configured course file, or a course in another "
+            "folder than the upload folder: not deleted, and the reason says which.",
+        },
+    },
+    summary="Delete a course file from the course folder (uploaded or dropped in)",
+)
+async def delete_course(
+    svc: Svc,
+    name: Annotated[str, Path(min_length=1, max_length=64, pattern=r"^[a-z0-9][a-z0-9-]*$")],
+) -> Response:
+    await asyncio.to_thread(_delete, svc.settings, name)
+    return Response(status_code=204)
+
+
+def _delete(settings: Settings, name: str) -> None:
+    CourseCatalog.from_settings(settings).delete(name)
+    for key in [k for k in _maps if k[0] == name]:
+        _maps.pop(key, None)
 
 
 def _info(entry: CourseEntry) -> dict[str, Any]:

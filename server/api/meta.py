@@ -16,7 +16,7 @@ from sqlalchemy.ext.asyncio import AsyncEngine
 
 from server.api.deps import services
 from server.api.services import Services
-from server.errors import NotFoundError
+from server.errors import NotFoundError, ServiceError
 from server.metrics import CONTENT_TYPE_LATEST
 from server.schemas import (
     BackendInfo,
@@ -63,7 +63,11 @@ async def list_courses(svc: Svc) -> list[dict[str, Any]]:
         if e.course_map is None:
             continue
         for name in e.courses():
-            data = e.course_map(name, None)
+            try:
+                data = e.course_map(name, None)
+            except ServiceError as exc:  # e.g. deleted since `courses()` listed it
+                log.warning("courses: leaving out %r: %s", name, exc.reason)
+                continue
             out.append(
                 CourseInfo(
                     name=name,
@@ -81,7 +85,13 @@ async def list_courses(svc: Svc) -> list[dict[str, Any]]:
 @router.get(
     "/api/courses/{name}",
     response_model=CourseMap,
-    responses={404: {"model": ErrorBody, "description": "Unknown course."}},
+    responses={
+        404: {
+            "model": ErrorBody,
+            "description": "Unknown course, or a course folder file that is not a valid course "
+            "(the reason names the field and the rule).",
+        }
+    },
     summary="A course: description, origin, start, goal and obstacle footprints (metres)",
 )
 async def course_map(
@@ -89,10 +99,15 @@ async def course_map(
     name: Annotated[str, Path(min_length=1, max_length=64)],
     seed: Annotated[int | None, Query(ge=0, le=2**31 - 1)] = None,
 ) -> dict[str, Any]:
+    reason = f"no course {name!r}"
     for entry in svc.backends.entries():
-        if entry.course_map is not None and name in entry.courses():
+        if entry.course_map is None:
+            continue
+        try:
             return {"name": name, "data": entry.course_map(name, seed)}
-    raise NotFoundError(f"no course {name!r}")
+        except NotFoundError as exc:  # the sim's says why a folder file is not offered
+            reason = exc.reason
+    raise NotFoundError(reason)
 
 
 @router.get("/api/methods", response_model=list[MethodInfo], summary="Planner methods")

@@ -39,11 +39,11 @@ def sim_course_map(
     name: str, seed: int | None = None, settings: Settings | None = None
 ) -> dict[str, Any]:
     """Obstacle footprints, start and goal of a course as placed for `seed` (nominal: None)."""
-    from robot_driver.sim.course import load_course
+    from robot_driver.sim.course import place_seeded
     from server.courses import CourseCatalog
 
     entry = CourseCatalog.from_settings(settings or get_settings()).get(name)
-    data: dict[str, Any] = load_course(entry.source, seed=seed).to_dict()
+    data: dict[str, Any] = place_seeded(entry.spec, seed).to_dict()  # the file as validated
     info = entry.info()
     data.update(origin=info["origin"], source=info["source"], witness=info["witness"])
     return data
