@@ -11,6 +11,9 @@ from typing import Any, Self
 from robot_driver.errors import RobotError
 from vlmpc_types import ExecutionResult, Observation, SkillCommand
 
+#: Judges one observation during a skill: True when the goal is within reach (stop there).
+GoalJudge = Callable[[Observation], bool]
+
 
 @dataclass(frozen=True, slots=True)
 class RobotState:
@@ -58,6 +61,15 @@ class Robot(abc.ABC):
 
     @abc.abstractmethod
     def state(self) -> RobotState: ...
+
+    def judge_goal_during_skills(self, judge: GoalJudge | None) -> bool:
+        """Have the backend show `judge` its own camera frames while a skill runs and stop
+        the skill where it says the goal is reached (`info["goal_seen"]` in the result).
+        True when the backend does (the sim, at a fixed rate of sim time, so the result is the
+        same on every run); False when it cannot, and the caller watches `observe()` itself.
+        None stops the judging."""
+        del judge
+        return False
 
     def add_fault_listener(self, listener: Callable[[RobotError], None]) -> None:
         """Have `listener` called (in the event loop) with a fault the backend notices between

@@ -24,7 +24,7 @@ import numpy as np
 
 from robot_driver.errors import NotConnectedError
 from robot_driver.limits import SIM_BOUNDS, clamp_fields
-from robot_driver.robot import Robot, RobotState
+from robot_driver.robot import GoalJudge, Robot, RobotState
 from robot_driver.sim import robot_model as rm
 from robot_driver.sim.course import Course, load_course
 from robot_driver.sim.physics import SimWorld, Velocity
@@ -48,6 +48,10 @@ CHUNK_S = 0.1  # sim seconds per worker call while paced or rendering live frame
 # With neither, nothing waits between chunks (the stop flag is read every control tick):
 # longer chunks save event-loop round trips, a tenth of a headless trial's CPU at 0.1 s.
 HEADLESS_CHUNK_S = 0.5
+# Sim seconds between the frames a goal judge sees during a skill: the D435's 15 fps would
+# cost a head render every 67 ms of sim time; 10 per second keeps a Walk's overshoot under
+# its speed x 0.1 s (6 cm for Walk Large) at two thirds of the renders.
+GOAL_JUDGE_PERIOD_S = 0.1
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,6 +127,11 @@ class SimRobot(Robot):
         self._skills = 0
         self._latest: LiveFrame | None = None
         self._goal_reached = False
+        self._goal_judge: GoalJudge | None = None
+
+    def judge_goal_during_skills(self, judge: GoalJudge | None) -> bool:
+        self._goal_judge = judge
+        return True
 
     # --- lifecycle ---------------------------------------------------------------------------
     async def connect(self) -> None:
@@ -183,14 +192,23 @@ class SimRobot(Robot):
         next_frame = 0.0
         headless = not self.realtime and not frame_every
         chunk = HEADLESS_CHUNK_S if headless else min(CHUNK_S, frame_every or CHUNK_S)
+        judge, seen = self._goal_judge, False
+        if judge is not None:
+            chunk = min(chunk, GOAL_JUDGE_PERIOD_S)
         try:
-            while seconds < applied.duration - 1e-9 and not stopped and not goal:
+            # The truth ends a skill only where the referee decides (`stop_at_goal`); with the
+            # goal detector deciding, only what the judge sees does.
+            ended = False
+            while seconds < applied.duration - 1e-9 and not stopped and not ended and not seen:
                 step = min(chunk, applied.duration - seconds)
                 want_frame = bool(frame_every) and seconds + step >= next_frame - 1e-9
                 report, frame = await self._call(self._chunk, step, want_frame)
                 seconds += report.seconds
-                stopped, goal = report.stopped, report.goal_reached
+                stopped, goal = report.stopped, goal or report.goal_reached
+                ended = goal and self.stop_at_goal
                 contacts |= report.contacts
+                if judge is not None and not stopped and not ended:
+                    seen = await self._call(self._judged, judge)
                 if frame is not None:
                     next_frame += frame_every
                     self._latest = frame
@@ -219,11 +237,12 @@ class SimRobot(Robot):
             seconds=round(seconds, 6),
             pose_before=before,
             pose_after=after,
-            stopped=stopped,
+            stopped=stopped or seen,
             moved=moved,
             goal_reached=goal,
             clamped=clamped,
             info={
+                "goal_seen": seen,
                 "contacts": sorted(contacts),
                 "posture": posture.name,
                 "support_height": round(world.support, 4),
@@ -231,6 +250,15 @@ class SimRobot(Robot):
                 "sim_time": round(world.time, 6),
             },
         )
+
+    def _judged(self, judge: GoalJudge) -> bool:
+        """Show the judge the head camera now (worker thread); stand still where it sees the
+        goal reached."""
+        world, renderer = self._require()
+        if not judge(self._observation(*renderer.head(True))):
+            return False
+        world.hold()
+        return True
 
     def _chunk(self, seconds: float, want_frame: bool) -> tuple[Any, LiveFrame | None]:
         world, renderer = self._require()
@@ -299,8 +327,13 @@ class SimRobot(Robot):
     # --- perception --------------------------------------------------------------------------
     async def observe(self) -> Observation:
         """The head camera's RGB and depth, the true pose, and the camera's height and pitch."""
-        world, renderer = self._require()
-        rgb, depth, intrinsics = await self._call(renderer.head, True)
+        _, renderer = self._require()
+        return self._observation(*await self._call(renderer.head, True))
+
+    def _observation(
+        self, rgb: RGB, depth: Depth | None, intrinsics: CameraIntrinsics
+    ) -> Observation:
+        world, _ = self._require()
         return Observation(
             rgb=rgb,
             timestamp=time.time(),

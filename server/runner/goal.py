@@ -27,6 +27,7 @@ import contextlib
 import logging
 import time
 import urllib.parse
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
 from typing import Literal, Protocol, TypeVar
 
@@ -50,6 +51,13 @@ REFEREE_TIMEOUT_S = 2.0
 #: After "not yet", the robot must move this far (or turn this much) before a new proposal.
 REPROPOSE_DISTANCE = 0.05
 REPROPOSE_YAW = 0.1
+#: Wall seconds between the camera frames judged during a skill on a backend that does not
+#: judge its own (a real Go1, the emulator); the sim judges every 0.1 s of sim time itself.
+LIVE_JUDGE_PERIOD_S = 0.1
+#: During a skill "reached" must be this far inside the radius: a moving robot's estimate
+#: runs a few cm short (0.419 m true at 0.40 judged on the lawn), and a few cm more walked
+#: cost a tenth of a second.
+LIVE_MARGIN_M = 0.05
 NO_DEPTH_NOTE = "(This camera gives no depth image: distances are judged from colour alone.)"
 
 
@@ -148,6 +156,9 @@ class GoalHook:
         self._declined_at: Pose | None = None
         self._declined = False
         self._watch: asyncio.Task[None] | None = None
+        #: a "reached" verdict on a live frame during the current skill
+        self.seen: GoalVerdict | None = None
+        self._live_reach = self.detector.settings.radius - LIVE_MARGIN_M
 
     @property
     def trusts_backend_goal(self) -> bool:
@@ -180,6 +191,56 @@ class GoalHook:
         if self.mode == "operator" and self._may_propose(observation.pose):
             return await self._propose(runner, verdict, step, observation.pose)
         return False
+
+    # ------------------------------------------------------------------------ during skills
+    @property
+    def watches_skills(self) -> bool:
+        """Whether the detector also judges frames while skills run (a robot must stop at
+        the toy, not walk over it and search for it): always unless the referee decides."""
+        return self.mode != "referee"
+
+    def judge_live(self, observation: Observation) -> bool:
+        """One frame during a skill (CPU work: off the event loop). A "reached" is kept for
+        `after_skill`; the skill is cut short there."""
+        verdict = self.detector.detect(observation)
+        near = verdict.distance is None or verdict.distance <= self._live_reach
+        if verdict.reached and near and self.seen is None:
+            self.seen = verdict
+        return verdict.reached and near
+
+    async def watch_polling(self, observe: Callable[[], Awaitable[Observation]]) -> None:
+        """For a backend that does not judge its own frames: the camera's frames at
+        LIVE_JUDGE_PERIOD_S until one shows the goal reached (then this returns)."""
+        loop = asyncio.get_running_loop()
+        next_at = loop.time()
+        while True:
+            next_at += LIVE_JUDGE_PERIOD_S
+            # Pacing the camera, not synchronising: the frame rate is the point.
+            await asyncio.sleep(max(0.0, next_at - loop.time()))
+            if await asyncio.to_thread(self.judge_live, await observe()):
+                return
+
+    def after_skill(self, runner: EpisodeControl, step: int, skill: str) -> bool:
+        """A skill cut short because a live frame showed the goal: say so (a `goal_verdict`
+        event) and, with the detector deciding, end the episode as a success after this step.
+        With the operator deciding, the next observation proposes it. True when it was."""
+        verdict, self.seen = self.seen, None
+        if verdict is None:
+            return False
+        reason = f"{verdict.reason}, seen during {skill}"
+        runner.bus.publish(
+            GoalVerdictEvent(
+                episode_id=runner.id,
+                step=step,
+                reached=True,
+                distance_m=None if verdict.distance is None else round(verdict.distance, 3),
+                source=verdict.source,
+                reason=reason,
+            )
+        )
+        if self.mode == "detector":
+            runner.request_success(f"goal detector: {reason}")
+        return True
 
     def annotate(self, observation: Observation, decision: Decision) -> Decision:
         """Say in the reasoning that the robot's camera gave no depth, when the planner did

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 import time
 from dataclasses import asdict
 
 from planner.base import Decision
 from planner.errors import PlannerError
+from robot_driver.robot import Robot
 from server.db.models import Step
 from server.db.repository import utcnow
 from server.events import (
@@ -30,11 +32,41 @@ from server.events import (
 )
 from server.runner.context import StepParts
 from server.runner.draft import StepDraft
+from server.runner.goal import GoalHook
 from server.runner.reasons import FATAL_PLANNER_ERRORS, describe
 from server.runner.totals import DecisionCost
 from server.schemas import StepOut
 from server.state import EpisodeState
-from vlmpc_types import Magnitude, Observation, Skill
+from vlmpc_types import ExecutionResult, Magnitude, Observation, Skill, SkillCommand
+
+log = logging.getLogger(__name__)
+
+
+async def race_goal(robot: Robot, command: SkillCommand, goal: GoalHook) -> ExecutionResult:
+    """Run the skill while the detector watches the camera; cancelling the skill stops the
+    robot (the `Robot` contract), so a "reached" leaves it standing where it saw the toy."""
+    skill = asyncio.create_task(robot.execute(command), name="skill")
+    watch = asyncio.create_task(goal.watch_polling(robot.observe), name="goal-watch")
+    t0 = time.monotonic()
+    try:
+        done, _ = await asyncio.wait({skill, watch}, return_when=asyncio.FIRST_COMPLETED)
+        if skill in done:
+            return skill.result()
+        if watch.exception() is not None:
+            log.warning("goal watch failed, the skill runs on: %s", watch.exception())
+            return await skill
+        skill.cancel()
+        await asyncio.gather(skill, return_exceptions=True)
+        return ExecutionResult(
+            applied=command,
+            seconds=round(time.monotonic() - t0, 6),
+            stopped=True,
+            info={"goal_seen": True},
+        )
+    finally:
+        for task in (skill, watch):
+            task.cancel()
+        await asyncio.gather(skill, watch, return_exceptions=True)
 
 
 class StepRun:
@@ -159,7 +191,7 @@ class StepRun:
         draft.skill_t0 = time.monotonic()
         parts.live.start(self.index, parts.robot.observe)
         try:
-            result = await parts.robot.execute(command)
+            result = await self._run_skill(command)
         finally:
             parts.live.stop()
         draft.result = result
@@ -178,6 +210,22 @@ class StepRun:
         )
         if result.pose_after is not None:
             parts.live.frames.publish_pose(result.pose_after, live=False)
+        if parts.goal is not None:
+            parts.goal.after_skill(parts.control, self.index, f"{skill.value} {magnitude.value}")
+
+    async def _run_skill(self, command: SkillCommand) -> ExecutionResult:
+        """The skill; when the goal hook watches skills, the detector judges its frames and a
+        "reached" cuts it short where the robot is (the backend's own frames if it judges
+        them, else the camera polled beside the skill)."""
+        robot, goal = self.parts.robot, self.parts.goal
+        if goal is None or not goal.watches_skills:
+            return await robot.execute(command)
+        if robot.judge_goal_during_skills(goal.judge_live):
+            try:
+                return await robot.execute(command)
+            finally:
+                robot.judge_goal_during_skills(None)
+        return await race_goal(robot, command, goal)
 
     # ----------------------------------------------------------------- recording
     async def record(self) -> Step:
