@@ -98,14 +98,19 @@ def cushion(size: Size, params: Params) -> None:
         raise RuleError("size.1", f"a cushion's seam needs a width over 0.08 m: {width:g}")
 
 
-def stool(size: Size, params: Params) -> None:
-    diameter, width, height = size
-    if not _same(width, diameter):
+def _round(kind: str, size: Size, index: int, what: str) -> None:
+    """Size[0] is a round kind's diameter: `size[index]` (`what`) must say the same."""
+    if not _same(size[index], size[0]):
         raise RuleError(
-            "size.1",
-            f"a stool is round: size[0] is its diameter and size[1] must equal it "
-            f"({diameter:g}), not {width:g}",
+            f"size.{index}",
+            f"a {kind} is round: size[0] is its diameter and {what}size[{index}] must equal it "
+            f"({size[0]:g}), not {size[index]:g}",
         )
+
+
+def stool(size: Size, params: Params) -> None:
+    _round("stool", size, 1, "")
+    height = size[2]
     if height <= shapes.STOOL_SEAT:
         raise RuleError(
             "size.2", f"a stool is taller than its {shapes.STOOL_SEAT} m seat: size[2] {height:g}"
@@ -113,13 +118,7 @@ def stool(size: Size, params: Params) -> None:
 
 
 def log(size: Size, params: Params) -> None:
-    diameter, _, height = size
-    if not _same(height, diameter):
-        raise RuleError(
-            "size.2",
-            f"a log is round: size[0] is its diameter and its height size[2] must equal it "
-            f"({diameter:g}), not {height:g}",
-        )
+    _round("log", size, 2, "its height ")
 
 
 def bench(size: Size, params: Params) -> None:
