@@ -146,8 +146,11 @@ def service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveService]:
     yield from serve(settings)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser() -> Iterator[Browser]:
+    """One Chromium per test module. Playwright's sync API keeps its event loop running while
+    it is open, and pytest-asyncio cannot start one beside it: with two xdist workers any
+    test may follow a browser test on the same worker, so Playwright stops after each module."""
     with sync_playwright() as playwright:
         chromium = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         try:
