@@ -39,14 +39,16 @@ class InvalidTransitionError(ConflictError):
 
 
 class BadRequestError(ServiceError):
-    """A request value we cannot use; `field` names it (reported like a validation error)."""
+    """A request value we cannot use; `field` names it and `location` says where it was
+    (`body`, `query`, `path`), reported like a validation error: `loc = [location, field]`."""
 
     status_code = 422
     ws_close_code = 4422
 
-    def __init__(self, message: str, *, field: str | None = None) -> None:
+    def __init__(self, message: str, *, field: str | None = None, location: str = "body") -> None:
         super().__init__(message)
         self.field = field
+        self.location = location
 
 
 class AuthError(ServiceError):

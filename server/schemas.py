@@ -31,7 +31,7 @@ class EpisodeCreate(StrictModel):
 
     backend: str | None = Field(default=None, max_length=32, description="sim, go1 or emulator.")
     course: str | None = Field(
-        default=None, max_length=64, description="Sim course, e.g. indoor-1."
+        default=None, min_length=1, max_length=64, description="Sim course, e.g. indoor-1."
     )
     location: str | None = Field(
         default=None, max_length=200, description="Real-world place (go1)."

@@ -92,9 +92,12 @@ async def course_map_png(
     openapi_extra={
         "requestBody": {
             "required": True,
-            "description": "A course file: TOML text as docs/courses.md describes (sent as "
-            "text/plain or application/toml; the type is not checked, the text is).",
-            "content": {"text/plain": {"schema": {"type": "string"}}},
+            "description": "A course file: TOML text as docs/courses.md describes, sent as "
+            "application/toml or text/plain (the text is checked, not the type).",
+            "content": {
+                "application/toml": {"schema": {"type": "string"}},
+                "text/plain": {"schema": {"type": "string"}},
+            },
         }
     },
     summary="Upload a course file into the course folder (listed at once)",

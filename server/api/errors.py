@@ -47,7 +47,7 @@ def ws_close_code(exc: Exception) -> int:
 def error_response(exc: Exception) -> JSONResponse:
     status, reason = status_and_reason(exc)
     if isinstance(exc, BadRequestError):
-        loc = ["body", exc.field] if exc.field else ["body"]
+        loc = [exc.location, exc.field] if exc.field else [exc.location]
         body: dict[str, object] = {"detail": [{"loc": loc, "msg": reason, "type": "value_error"}]}
     else:
         body = {"detail": reason}

@@ -8,7 +8,8 @@ Reading needs no token. Probing an idle robot (connecting to it, which streams t
 command) does, as everything that talks to a robot: `GET` with the token probes every idle
 physical robot; the channel probes those named in `?probe=go1,emulator` once authenticated
 (an `Authorization: Bearer` header on the handshake, or a first message `{"type": "auth",
-"token": "..."}`, answered `{"type": "ack", "command": "auth"}`; a wrong token closes 4401).
+"token": "..."}`, answered `{"type": "ack", "command": "auth"}`; a wrong token, in either,
+closes 4401).
 The start page names the backend chosen in its form; the live view names none.
 
 The robot channel sends `{"type": "robots", "robots": [...]}` on connect and after every
@@ -27,6 +28,7 @@ from fastapi import APIRouter, Depends, Query, Request, WebSocket, WebSocketDisc
 
 from server.api.deps import bearer_from_headers, services, token_ok
 from server.api.services import Services
+from server.errors import BadRequestError
 from server.health.monitor import HealthMonitor
 from server.health.schemas import RobotHealth
 
@@ -46,8 +48,12 @@ Method = Annotated[
 async def list_robots(request: Request, svc: Svc, method: Method = None) -> list[dict[str, Any]]:
     """Open to read. With `Authorization: Bearer <token>`, idle physical robots are also
     probed (connected) to read them; a missing or wrong token only skips that."""
-    if method is not None:
-        svc.planners.get(method)  # an unknown method is a 422 naming it
+    if method is not None and method not in svc.planners:
+        raise BadRequestError(
+            f"unknown method {method!r}; choose one of {svc.planners.names()}",
+            field="method",
+            location="query",
+        )
     authorized = token_ok(_bearer(request.headers.get("authorization", "")), svc.token)
     return await svc.manager.health.reports(method, probe=authorized)
 
@@ -68,6 +74,9 @@ async def robot_channel(websocket: WebSocket) -> None:
     await websocket.accept()
     monitor = svc.manager.health
     authorized = token_ok(bearer_from_headers(websocket), svc.token)
+    if "authorization" in websocket.headers and not authorized:
+        await websocket.close(code=4401, reason="wrong token in the Authorization header")
+        return
     with monitor.watch(method, probe if authorized else frozenset()) as watcher:
         sender = asyncio.create_task(_send(websocket, monitor, watcher.queue, method))
         try:

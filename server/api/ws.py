@@ -58,6 +58,10 @@ async def episode_socket(websocket: WebSocket, episode_id: str) -> None:
     svc: Services = websocket.app.state.services
     await websocket.accept()
     authorized = token_ok(bearer_from_headers(websocket), svc.token)
+    if "authorization" in websocket.headers and not authorized:  # as a wrong `auth` message
+        error = AuthError("wrong token in the Authorization header")
+        await websocket.close(code=error.ws_close_code, reason=error.reason)
+        return
     subscription = svc.bus.subscribe(episode_id)
     try:
         # Sequence number and step in flight first, the database read after: whatever

@@ -125,6 +125,11 @@ async def test_every_control_path_refuses_a_missing_or_wrong_token(server: LiveS
             assert response.status_code == 401, (method, path, headers, response.text)
     url = f"{server.ws_url}/ws/episodes/{created['id']}"
     async with connect(url, additional_headers={"Authorization": "Bearer wrong"}) as ws:
+        with contextlib.suppress(ConnectionClosed):
+            async for _ in ws:
+                pass
+        assert ws.close_code == 4401  # a wrong header, as a wrong auth message
+    async with connect(url) as ws:
         json.loads(await ws.recv())
         await ws.send(json.dumps({"type": "stop"}))
         reply = json.loads(await ws.recv())
