@@ -15,7 +15,8 @@ An invalid file in a folder is skipped (and logged once); asking for it by name 
 name, or the name it declares) is a 404 that says what is wrong with it.
 
 Files are read when asked and remembered by (path, size, mtime), so a folder is rescanned
-cheaply and a file dropped into it is offered at once.
+cheaply and a file dropped into it is offered at once. A file over MAX_FILE_BYTES is not read
+at all (it is an invalid file like any other): the work a folder costs stays bounded.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import os
 import re
 import tempfile
 import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -41,6 +43,8 @@ from server.errors import BadRequestError, ConflictError, NotFoundError, Payload
 from server.settings import Settings
 
 log = logging.getLogger(__name__)
+#: a course within every limit is well under 100 KB; uploads stop at 256 KiB by default
+MAX_FILE_BYTES = 1024 * 1024
 
 
 @dataclass(frozen=True, slots=True)
@@ -66,7 +70,10 @@ class CourseEntry:
         }
 
 
-_cache: dict[tuple[str, int, int], CourseFile | CourseError] = {}
+#: path -> (size, mtime, what it held): one version per file, at most MAX_CACHED files (the
+#: least recently read go first), so uploading and deleting courses does not grow it
+_cache: OrderedDict[str, tuple[int, int, CourseFile | CourseError]] = OrderedDict()
+MAX_CACHED = 1024
 #: course files named on this process's command line: offered by every catalog of the process
 #: (e.g. to an eval's plots, which read courses by name); worker processes get them through
 #: their settings (`with_course_files`).
@@ -85,16 +92,27 @@ def _read(path: Path) -> CourseFile | CourseError:
         stat = path.stat()
     except OSError as exc:
         return CourseError(str(exc))
-    key = (str(path.resolve()), stat.st_size, stat.st_mtime_ns)
+    where, version = str(path.resolve()), (stat.st_size, stat.st_mtime_ns)
     with _cache_lock:
-        if key in _cache:
-            return _cache[key]
-    try:
-        result: CourseFile | CourseError = load_course_file(path)
-    except (CourseError, OSError, UnicodeDecodeError) as exc:
-        result = exc if isinstance(exc, CourseError) else CourseError(f"{path}: {exc}")
+        held = _cache.get(where)
+        if held is not None and held[:2] == version:
+            _cache.move_to_end(where)
+            return held[2]
+    result: CourseFile | CourseError
+    if stat.st_size > MAX_FILE_BYTES:
+        result = CourseError(
+            f"{path}: {stat.st_size} bytes; a course file may have at most {MAX_FILE_BYTES}"
+        )
+    else:
+        try:
+            result = load_course_file(path)
+        except (CourseError, OSError, UnicodeDecodeError) as exc:
+            result = exc if isinstance(exc, CourseError) else CourseError(f"{path}: {exc}")
     with _cache_lock:
-        _cache[key] = result
+        _cache[where] = (*version, result)
+        _cache.move_to_end(where)
+        while len(_cache) > MAX_CACHED:
+            _cache.popitem(last=False)
     return result
 
 
@@ -246,6 +264,9 @@ class CourseCatalog:
             path.unlink()
         except FileNotFoundError as exc:
             raise NotFoundError(f"no course {name!r} in the course folder") from exc
+        finally:
+            with _cache_lock:
+                _cache.pop(str(path.resolve()), None)
         log.info("course %r deleted: %s", name, path)
         return path
 

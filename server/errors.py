@@ -7,7 +7,9 @@ ServiceError
 ├── BadRequestError          a value the schema allows but we cannot use   422 / 4422
 ├── AuthError                missing or wrong token                        401 / 4401
 ├── PayloadTooLargeError     a body or an export over its size limit       413 / 1009
-└── DatabaseBehindError      the database needs `vlmpc db upgrade`         503
+├── DatabaseBehindError      the database needs `vlmpc db upgrade`         503
+├── BusyError                e.g. every map renderer busy: try again       503 / 1013
+└── TooSlowError             work stopped at its time limit (a map render) 504 / 1011
 
 Planner and robot_driver errors are converted in `server.api.errors`, the one handler.
 """
@@ -63,3 +65,21 @@ class PayloadTooLargeError(ServiceError):
 
 class DatabaseBehindError(ServiceError):
     status_code = 503
+
+
+class BusyError(ServiceError):
+    """The work cannot start now (its queue is full, or it waited too long for a worker);
+    `retry_after_s` is sent as `Retry-After`."""
+
+    status_code = 503
+    ws_close_code = 1013
+
+    def __init__(self, message: str, *, retry_after_s: int = 5) -> None:
+        super().__init__(message)
+        self.retry_after_s = retry_after_s
+
+
+class TooSlowError(ServiceError):
+    """Work that ran over its time limit and was stopped (the worker doing it is killed)."""
+
+    status_code = 504

@@ -236,6 +236,24 @@ class CourseSettings(BaseModel):
     max_upload_bytes: int = Field(
         default=256 * 1024, ge=1024, description="Larger course uploads are refused with 413."
     )
+    render_timeout_s: float = Field(
+        default=30.0,
+        gt=0,
+        le=600,
+        description="A map render running longer is stopped (its worker killed): 504.",
+    )
+    render_idle_s: float = Field(
+        default=30.0,
+        gt=0,
+        le=3600,
+        description="A map render worker idle this long exits, returning its memory.",
+    )
+    lookup_timeout_s: float = Field(
+        default=10.0,
+        gt=0,
+        le=600,
+        description="A course listing or lookup not done by then is a 503.",
+    )
 
 
 class Settings(BaseSettings):

@@ -1,8 +1,9 @@
 """The FastAPI application: `create_app()` builds it, its lifespan opens and closes everything.
 
 Nothing happens at import. The lifespan: data folder, token, engine, schema (SQLite migrated
-on first start; another database must be at head), crash recovery, then serve; on the way out
-every running episode is stopped (robots still) and the engine disposed.
+on first start; another database must be at head), crash recovery, the course work (map
+render workers, lookup threads) and the heap trimmer, then serve; on the way out every running
+episode is stopped (robots still), the render workers are stopped and the engine disposed.
 """
 
 from __future__ import annotations
@@ -31,10 +32,12 @@ from server.api import (
 from server.api.limits import BodyLimit
 from server.api.services import Services, load_or_create_token
 from server.backends import BackendRegistry, default_backends
+from server.coursework.work import CourseWork
 from server.db.engine import is_sqlite, make_engine, make_sessionmaker
 from server.db.frames import FrameStore
 from server.db.migrate import ensure_schema
 from server.events import EventBus
+from server.memory import HeapTrimmer
 from server.metrics import Metrics
 from server.planners import PlannerRegistry, default_planners
 from server.runner.manager import EpisodeManager
@@ -69,14 +72,29 @@ async def open_services(
             settings, sessions, bus, FrameStore(settings.data_dir), backends, planners, metrics
         )
         await manager.recover()
+        course_work = CourseWork.from_settings(settings.courses)
+        trimmer = HeapTrimmer()
+        trimmer.start()
         services = Services(
-            settings, engine, sessions, bus, manager, metrics, backends, planners, token, revision
+            settings,
+            engine,
+            sessions,
+            bus,
+            manager,
+            metrics,
+            backends,
+            planners,
+            token,
+            revision,
+            course_work,
         )
         try:
             yield services
         finally:
             await manager.shutdown()
             bus.close()
+            await course_work.close()
+            await trimmer.close()
     finally:
         await engine.dispose()
 

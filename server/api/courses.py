@@ -9,47 +9,21 @@ can name a path.
 from __future__ import annotations
 
 import asyncio
-import os
-import threading
-from collections import OrderedDict
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Path, Query, Request, Response
 
+from robot_driver.sim.course import CourseFile
 from server.api.deps import require_token, services
 from server.api.services import Services
 from server.courses import CourseCatalog, CourseEntry
+from server.coursework.renders import course_digest
 from server.errors import BadRequestError, PayloadTooLargeError
 from server.schemas import CourseInfo, ErrorBody
 from server.settings import Settings
 
 router = APIRouter(tags=["meta"])
 Svc = Annotated[Services, Depends(services)]
-MAP_CACHE = 32  # rendered maps kept (name, seed, width, file version)
-_maps: OrderedDict[tuple[Any, ...], bytes] = OrderedDict()
-_render_lock = threading.Lock()  # one MuJoCo render at a time: each costs a GL context
-
-
-def _render_map(entry: CourseEntry, seed: int | None, width: int) -> bytes:
-    import cv2
-
-    from robot_driver.sim.course import place_seeded
-    from robot_driver.sim.examples import CoursePictures
-
-    course = place_seeded(entry.spec, seed)  # the file as validated, not read again
-    with _render_lock, CoursePictures(course, seed or 0, view_size=(width, width * 3 // 4)) as pic:
-        rgb = pic.map()
-    ok, png = cv2.imencode(".png", rgb[:, :, ::-1])
-    if not ok:
-        raise RuntimeError("PNG encoding failed")
-    return bytes(png)
-
-
-def _version(entry: CourseEntry) -> tuple[Any, ...]:
-    if entry.kind == "shipped":
-        return ("shipped",)
-    stat = os.stat(entry.source)
-    return (str(entry.source), stat.st_size, stat.st_mtime_ns)
 
 
 @router.get(
@@ -58,6 +32,15 @@ def _version(entry: CourseEntry) -> tuple[Any, ...]:
     responses={
         200: {"content": {"image/png": {}}, "description": "The overhead map."},
         404: {"model": ErrorBody, "description": "Unknown course."},
+        500: {"model": ErrorBody, "description": "The render failed (the reason says how)."},
+        503: {
+            "model": ErrorBody,
+            "description": "Every renderer for a course of this size is busy (Retry-After).",
+        },
+        504: {
+            "model": ErrorBody,
+            "description": "The render ran over courses.render_timeout_s and was stopped.",
+        },
     },
     summary="A course's overhead map (start arrow, toy with its success ring, obstacles)",
 )
@@ -67,14 +50,15 @@ async def course_map_png(
     seed: Annotated[int | None, Query(ge=0, le=2**31 - 1)] = None,
     width: Annotated[int, Query(ge=64, le=1280)] = 480,
 ) -> Response:
-    entry = CourseCatalog.from_settings(svc.settings).get(name)
-    key = (name, seed, width, _version(entry))
-    png = _maps.get(key)
-    if png is None:
-        png = await asyncio.to_thread(_render_map, entry, seed, width)
-        _maps[key] = png
-        while len(_maps) > MAP_CACHE:
-            _maps.popitem(last=False)
+    """Rendered in a worker process (server.coursework.renders), cached by content."""
+
+    def find() -> tuple[CourseFile, str]:
+        entry = CourseCatalog.from_settings(svc.settings).get(name)
+        return entry.spec, course_digest(entry.spec)
+
+    work = svc.course_work
+    spec, digest = await work.lookups.run(("map", name), f"reading course {name!r}", find)
+    png = await work.maps.png(spec, digest, seed, width)
     return Response(png, media_type="image/png", headers={"Cache-Control": "no-cache"})
 
 
@@ -142,8 +126,6 @@ async def delete_course(
 
 def _delete(settings: Settings, name: str) -> None:
     CourseCatalog.from_settings(settings).delete(name)
-    for key in [k for k in _maps if k[0] == name]:
-        _maps.pop(key, None)
 
 
 def _info(entry: CourseEntry) -> dict[str, Any]:

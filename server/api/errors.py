@@ -18,7 +18,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from planner.errors import ModelSpecError, PlannerError, PromptError
 from robot_driver.errors import RobotError
-from server.errors import AuthError, BadRequestError, ServiceError
+from server.errors import AuthError, BadRequestError, BusyError, ServiceError
 
 log = logging.getLogger(__name__)
 HTTP_METHODS = frozenset({"get", "put", "post", "delete", "patch", "head", "options"})
@@ -55,6 +55,8 @@ def error_response(exc: Exception) -> JSONResponse:
         if failed:
             body["failed_checks"] = failed  # a pre-flight's red checks, one per entry
     headers = {"WWW-Authenticate": "Bearer"} if isinstance(exc, AuthError) else None
+    if isinstance(exc, BusyError):
+        headers = {"Retry-After": str(exc.retry_after_s)}
     return JSONResponse(body, status_code=status, headers=headers)
 
 

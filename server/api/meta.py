@@ -16,7 +16,7 @@ from sqlalchemy.ext.asyncio import AsyncEngine
 
 from server.api.deps import services
 from server.api.services import Services
-from server.errors import NotFoundError, ServiceError
+from server.errors import NotFoundError
 from server.metrics import CONTENT_TYPE_LATEST
 from server.schemas import (
     BackendInfo,
@@ -31,6 +31,10 @@ from server.schemas import (
 log = logging.getLogger(__name__)
 router = APIRouter(tags=["meta"])
 HEALTH_TIMEOUT_S = 2.0
+LOOKUP_503 = (
+    "Reading the courses took over courses.lookup_timeout_s (it goes on; Retry-After says when "
+    "to ask again)."
+)
 Svc = Annotated[Services, Depends(services)]
 
 
@@ -41,8 +45,19 @@ def _version() -> str:
         return "0+unknown"
 
 
-@router.get("/api/backends", response_model=list[BackendInfo], summary="Robot backends")
+@router.get(
+    "/api/backends",
+    response_model=list[BackendInfo],
+    responses={503: {"model": ErrorBody, "description": LOOKUP_503}},
+    summary="Robot backends",
+)
 async def list_backends(svc: Svc) -> list[dict[str, Any]]:
+    return await svc.course_work.lookups.run(
+        "backends", "listing the backends", lambda: _backends(svc)
+    )
+
+
+def _backends(svc: Services) -> list[dict[str, Any]]:
     return [
         BackendInfo(
             name=e.name,
@@ -55,28 +70,34 @@ async def list_backends(svc: Svc) -> list[dict[str, Any]]:
     ]
 
 
-@router.get("/api/courses", response_model=list[CourseInfo], summary="Simulated courses")
+@router.get(
+    "/api/courses",
+    response_model=list[CourseInfo],
+    responses={503: {"model": ErrorBody, "description": LOOKUP_503}},
+    summary="Simulated courses",
+)
 async def list_courses(svc: Svc) -> list[dict[str, Any]]:
     """Each course with the title and description its course file gives."""
+    return await svc.course_work.lookups.run(
+        "courses", "listing the courses", lambda: _courses(svc)
+    )
+
+
+def _courses(svc: Services) -> list[dict[str, Any]]:
+    """Every backend's course list, read once each (in a lookup thread)."""
     out = []
     for e in svc.backends.entries():
-        if e.course_map is None:
+        if e.course_list is None:
             continue
-        for name in e.courses():
-            try:
-                data = e.course_map(name, None)
-            except ServiceError as exc:  # e.g. deleted since `courses()` listed it
-                log.warning("courses: leaving out %r: %s", name, exc.reason)
-                continue
+        for info in e.course_list():
+            fields = {k: info.get(k) for k in ("setting", "source", "origin")}
             out.append(
                 CourseInfo(
-                    name=name,
+                    name=info["name"],
                     backend=e.name,
-                    title=str(data.get("title") or name),
-                    description=str(data.get("description") or ""),
-                    setting=data.get("setting"),
-                    source=data.get("source"),
-                    origin=data.get("origin"),
+                    title=str(info.get("title") or info["name"]),
+                    description=str(info.get("description") or ""),
+                    **fields,
                 ).model_dump()
             )
     return out
@@ -90,7 +111,8 @@ async def list_courses(svc: Svc) -> list[dict[str, Any]]:
             "model": ErrorBody,
             "description": "Unknown course, or a course folder file that is not a valid course "
             "(the reason names the field and the rule).",
-        }
+        },
+        503: {"model": ErrorBody, "description": LOOKUP_503},
     },
     summary="A course: description, origin, start, goal and obstacle footprints (metres)",
 )
@@ -99,6 +121,12 @@ async def course_map(
     name: Annotated[str, Path(min_length=1, max_length=64)],
     seed: Annotated[int | None, Query(ge=0, le=2**31 - 1)] = None,
 ) -> dict[str, Any]:
+    return await svc.course_work.lookups.run(
+        ("course", name, seed), f"reading course {name!r}", lambda: _course_map(svc, name, seed)
+    )
+
+
+def _course_map(svc: Services, name: str, seed: int | None) -> dict[str, Any]:
     reason = f"no course {name!r}"
     for entry in svc.backends.entries():
         if entry.course_map is None:

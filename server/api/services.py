@@ -9,6 +9,7 @@ from pathlib import Path
 from sqlalchemy.ext.asyncio import AsyncEngine, AsyncSession, async_sessionmaker
 
 from server.backends import BackendRegistry
+from server.coursework.work import CourseWork
 from server.events import EventBus
 from server.metrics import Metrics
 from server.planners import PlannerRegistry
@@ -30,6 +31,8 @@ class Services:
     planners: PlannerRegistry
     token: str
     revision: str | None
+    #: map renders and course lookups, off the event loop (server.coursework)
+    course_work: CourseWork
 
 
 def load_or_create_token(settings: Settings) -> str:

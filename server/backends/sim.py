@@ -20,6 +20,7 @@ def sim_entry(settings: Settings | None = None) -> BackendEntry:
         description="MuJoCo simulation of the paper's courses",
         courses=lambda: sim_courses(settings),
         course_map=lambda name, seed: sim_course_map(name, seed, settings),
+        course_list=lambda: sim_course_list(settings),
         available=module_available("robot_driver.sim"),
         needs_course=True,
         pushes_frames=pushes_frames,
@@ -33,6 +34,15 @@ def sim_courses(settings: Settings | None = None) -> list[str]:
     except ImportError:
         return []
     return CourseCatalog.from_settings(settings or get_settings()).names()
+
+
+def sim_course_list(settings: Settings | None = None) -> list[dict[str, Any]]:
+    """Every offered course's name, title, description, setting, source and origin, from one
+    read of the catalog (nothing is placed)."""
+    from server.courses import CourseCatalog
+
+    entries = CourseCatalog.from_settings(settings or get_settings()).entries()
+    return [entry.info() for entry in entries.values()]
 
 
 def sim_course_map(

@@ -59,6 +59,9 @@ class BackendEntry:
     description: str
     courses: Callable[[], list[str]] = field(default=lambda: [])
     course_map: Callable[[str, int | None], dict[str, Any]] | None = None
+    #: every offered course's listing (`name`, `title`, `description`, `setting`, `source`,
+    #: `origin`) from one read of the courses (GET /api/courses)
+    course_list: Callable[[], list[dict[str, Any]]] | None = None
     available: Callable[[], bool] = field(default=lambda: True)
     needs_course: bool = False
     #: whether the robot built for `spec` pushes live frames to `spec.on_frame` (else the
