@@ -185,6 +185,10 @@ def screenshot(page: Page, name: str) -> Path:
     return path
 
 
+#: From the browser's stop request to the episode's recorded end, on a loaded 2-core machine.
+STOPPED_WITHIN_S = 3.0
+
+
 @contextmanager
 def stop_sent(page: Page, command: str = "stop") -> Iterator[list[float]]:
     """Catch the browser's POST …/{command} made inside the block; yields a list that then holds

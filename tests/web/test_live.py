@@ -7,7 +7,7 @@ from datetime import datetime
 
 from playwright.sync_api import Page, expect
 
-from tests.web.conftest import LiveService, screenshot, stop_sent
+from tests.web.conftest import STOPPED_WITHIN_S, LiveService, screenshot, stop_sent
 
 EPISODE_URL = re.compile(r"#/episodes/([0-9a-f]+)$")
 
@@ -47,7 +47,7 @@ def test_start_from_form_watch_frames_and_reasoning_then_stop(
     episode = service.episode(episode_id)
     assert episode["state"] == "stopped"
     # measured from the browser's request to the server's end, as the STOP key tests do
-    assert datetime.fromisoformat(episode["ended_at"]).timestamp() - sent[0] < 1.0
+    assert datetime.fromisoformat(episode["ended_at"]).timestamp() - sent[0] < STOPPED_WITHIN_S
     assert episode["end_reason"] == "operator stop"
     shown_step = int(page.locator("#reasoning-step").inner_text().split()[-1])
     recorded = {step["index"]: step["reasoning"] for step in episode["steps"]}
