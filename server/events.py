@@ -4,11 +4,16 @@ Every event names its episode and gets a per-episode sequence number from the bu
 can tell order and gaps. `FrameEvent` carries JPEG bytes (sent as a binary WebSocket message
 right after its JSON header); every other event is JSON only.
 
+Encoded once: `Event.encoded()` serialises an event on its first call and hands every later
+caller the same `Encoded` objects, so N viewers (and any other transport) send the bytes of
+one encode, not N. The bus stamps `seq` before any subscriber sees the event; nothing changes
+an event after it is published.
+
 Back-pressure: each subscriber has a bounded queue. `publish()` never waits. A full queue drops
 frames first (a frame is only queued while the queue is under half full, and queued frames are
 evicted to make room for other events); if a subscriber is so far behind that only non-frame
-events fill its queue, it is marked overflowed and closed, and its reader reconnects to get a
-fresh snapshot. The runner is never slowed by a watcher.
+events fill its queue, it is marked overflowed and closed (`lost()` returns), and its reader
+reconnects to get a fresh snapshot. The runner is never slowed by a watcher.
 """
 
 from __future__ import annotations
@@ -17,9 +22,24 @@ import asyncio
 import time
 from collections import deque
 from collections.abc import AsyncIterator, Callable
+from dataclasses import dataclass
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
+
+
+@dataclass(frozen=True, slots=True)
+class Encoded:
+    """One event as every viewer gets it; the same objects go to every socket.
+
+    `json` is the event's UTF-8 JSON, for a transport that sends bytes; `text` is that JSON as
+    a str, for ASGI's `websocket.send`, which takes text as str; `binary` is a frame's JPEG (the
+    bytes object the runner published), the binary message after the header, else None.
+    """
+
+    json: bytes
+    text: str
+    binary: bytes | None = None
 
 
 class Event(BaseModel):
@@ -31,6 +51,23 @@ class Event(BaseModel):
     episode_id: str
     seq: int = 0
     ts: float = Field(default_factory=time.time)
+    _encoded: Encoded | None = PrivateAttr(default=None)
+
+    def encoded(self) -> Encoded:
+        """The event on the wire: encoded on the first call, shared by every later one."""
+        # Straight from pydantic's dict of private attributes: the attribute path (`self.
+        # _encoded`) costs microseconds, and this runs once per event per viewer.
+        private = self.__pydantic_private__
+        assert private is not None
+        cached: Encoded | None = private["_encoded"]
+        if cached is None:
+            cached = private["_encoded"] = encode_event(self)
+        return cached
+
+    def stamp(self, seq: int) -> None:
+        """The bus's sequence number (an encoding made before it is dropped)."""
+        self.seq = seq
+        self._encoded = None
 
 
 class EpisodeStateEvent(Event):
@@ -182,6 +219,13 @@ class GoalAnswerEvent(Event):
     reached: bool
 
 
+def encode_event(event: Event) -> Encoded:
+    """Serialise one event (what `Event.encoded()` calls once per event)."""
+    data = event.__pydantic_serializer__.to_json(event)
+    binary = event.jpeg if isinstance(event, FrameEvent) else None
+    return Encoded(json=data, text=data.decode(), binary=binary)
+
+
 class SubscriberOverflowError(Exception):
     """The subscriber fell so far behind that events other than frames were lost."""
 
@@ -195,6 +239,7 @@ class Subscription:
         self.maxsize = maxsize
         self._items: deque[Event] = deque()
         self._wakeup = asyncio.Event()
+        self._lost = asyncio.Event()
         self.dropped_frames = 0
         self.overflowed = False
         self.closed = False
@@ -209,7 +254,9 @@ class Subscription:
                 return
         elif len(self._items) >= self.maxsize and not self._evict_frame():
             self.overflowed = True
+            self._lost.set()
             self.close()
+            self._bus.note_overflow()
             return
         self._items.append(event)
         self._wakeup.set()
@@ -237,6 +284,14 @@ class Subscription:
             await self._wakeup.wait()
         return self._items.popleft()
 
+    async def lost(self) -> None:
+        """Returns once the subscriber has overflowed: its reader is too far behind to keep.
+
+        A reader stuck sending to a peer that stopped reading never gets to `get()`'s error;
+        whoever serves it waits on this instead and drops it.
+        """
+        await self._lost.wait()
+
     def __aiter__(self) -> AsyncIterator[Event]:
         return self
 
@@ -254,38 +309,55 @@ class Subscription:
 
 
 class EventBus:
-    """Fan-out of events to subscribers (one episode's, or all). Loop-thread only."""
+    """Fan-out of events to subscribers (one episode's, or all). Loop-thread only.
+
+    Subscribers are kept by the episode they follow (None: every episode), so publishing one
+    episode's event touches only its own watchers.
+    """
 
     def __init__(
         self,
         queue_size: int = 64,
         on_dropped_frame: Callable[[], None] | None = None,
+        on_overflow: Callable[[], None] | None = None,
     ) -> None:
         self.queue_size = queue_size
-        self._subscribers: set[Subscription] = set()
+        self._subscribers: dict[str | None, set[Subscription]] = {}
         self._seq: dict[str, int] = {}
         self._on_dropped_frame = on_dropped_frame
+        self._on_overflow = on_overflow
         self.dropped_frames = 0
+        self.overflowed = 0
 
     def subscribe(self, episode_id: str | None = None, maxsize: int | None = None) -> Subscription:
         sub = Subscription(self, episode_id, maxsize or self.queue_size)
-        self._subscribers.add(sub)
+        self._subscribers.setdefault(episode_id, set()).add(sub)
         return sub
 
     def unsubscribe(self, sub: Subscription) -> None:
-        self._subscribers.discard(sub)
+        subs = self._subscribers.get(sub.episode_id)
+        if subs is not None:
+            subs.discard(sub)
+            if not subs:
+                del self._subscribers[sub.episode_id]
+
+    def subscriptions(self, episode_id: str | None) -> list[Subscription]:
+        """The open subscriptions to exactly `episode_id` (None: those to every episode)."""
+        return list(self._subscribers.get(episode_id, ()))
 
     def has_subscribers(self, episode_id: str) -> bool:
-        return any(s.episode_id in (None, episode_id) for s in self._subscribers)
+        return episode_id in self._subscribers or None in self._subscribers
 
     def publish(self, event: Event) -> Event:
         """Stamp the event with its sequence number and offer it to every matching subscriber."""
         seq = self._seq.get(event.episode_id, 0) + 1
         self._seq[event.episode_id] = seq
-        event.seq = seq
-        for sub in list(self._subscribers):
-            if sub.episode_id in (None, event.episode_id):
-                sub.offer(event)
+        event.stamp(seq)
+        for key in (event.episode_id, None):
+            subs = self._subscribers.get(key)
+            if subs:
+                for sub in list(subs):
+                    sub.offer(event)
         return event
 
     def last_seq(self, episode_id: str) -> int:
@@ -296,6 +368,12 @@ class EventBus:
         if self._on_dropped_frame is not None:
             self._on_dropped_frame()
 
+    def note_overflow(self) -> None:
+        self.overflowed += 1
+        if self._on_overflow is not None:
+            self._on_overflow()
+
     def close(self) -> None:
-        for sub in list(self._subscribers):
-            sub.close()
+        for subs in list(self._subscribers.values()):
+            for sub in list(subs):
+                sub.close()

@@ -44,6 +44,11 @@ class Metrics:
             "Frames a slow watcher did not get.",
             registry=self.registry,
         )
+        self.dropped_watchers = Counter(
+            "vlmpc_dropped_watchers_total",
+            "Watchers closed because their queue overflowed (they reconnect for a snapshot).",
+            registry=self.registry,
+        )
 
     def render(self) -> bytes:
         return generate_latest(self.registry)

@@ -62,7 +62,11 @@ async def open_services(
         revision = await ensure_schema(engine, auto_upgrade=is_sqlite(url))
         sessions = make_sessionmaker(engine)
         metrics = Metrics()
-        bus = EventBus(settings.runner.subscriber_queue, metrics.dropped_frames.inc)
+        bus = EventBus(
+            settings.runner.subscriber_queue,
+            metrics.dropped_frames.inc,
+            metrics.dropped_watchers.inc,
+        )
         backends = backends or default_backends(settings)
         planners = planners or default_planners()
         manager = EpisodeManager(

@@ -18,6 +18,12 @@ or `{"type": "command_error", "command": ..., "status": 409, "detail": "..."}`.
 Close codes: 4404 unknown episode, 4401 wrong token, 1013 the client fell too far behind
 (reconnect for a new snapshot), 1003 a binary message and 1007 a message that is not a JSON
 object (that socket only), 1000 episode ended.
+
+Fan-out: every viewer sends `Event.encoded()`, the one encoding of each event (its text and a
+frame's JPEG are the same objects on every socket). Each viewer has its own bounded queue (a
+bus subscription) and its own sender task, so a slow viewer skips frames and one that stops
+reading only stalls itself: once its queue overflows it is dropped (`_drop`) and everyone
+else, and the runner, carry on.
 """
 
 from __future__ import annotations
@@ -36,8 +42,8 @@ from server.api.episodes import load_detail
 from server.api.errors import status_and_reason, ws_close_code
 from server.api.services import Services
 from server.errors import AuthError, BadRequestError, NotFoundError, ServiceError
-from server.events import EpisodeStateEvent, FrameEvent, SubscriberOverflowError, Subscription
-from server.runner.inflight import in_flight
+from server.events import EpisodeStateEvent, SubscriberOverflowError, Subscription
+from server.runner.inflight import InFlight, in_flight
 from server.runner.operator import OperatorChoice
 from server.schemas import OperatorDecision
 from server.state import EpisodeState
@@ -50,21 +56,68 @@ CLOSE_TRY_AGAIN = 1013
 CLOSE_UNSUPPORTED = 1003
 CLOSE_INVALID = 1007
 ACK_GRACE_S = 2.0
+#: How long a dropped viewer's peer gets to take its 1013 close frame before it is left to the
+#: transport (a peer that stopped reading never takes it).
+CLOSE_GRACE_S = 2.0
 SIMPLE_COMMANDS = ("stop", "estop", "pause", "resume", "success")
+#: How uvicorn serves these sockets (`vlmpc serve` and the tests' servers): the sans-I/O
+#: websockets protocol, without permessage-deflate. Compression is per connection (each socket
+#: its own zlib stream), so it would redo for every viewer what the bus encodes once, and the
+#: JPEG frames, most of the bytes, do not compress: with 20 viewers it cost more than the rest.
+UVICORN_WS_OPTIONS: dict[str, Any] = {"ws": "websockets-sansio", "ws_per_message_deflate": False}
 
 
 @router.websocket("/ws/episodes/{episode_id}")
 async def episode_socket(websocket: WebSocket, episode_id: str) -> None:
     svc: Services = websocket.app.state.services
     await websocket.accept()
-    authorized = token_ok(bearer_from_headers(websocket), svc.token)
     subscription = svc.bus.subscribe(episode_id)
+    serving = asyncio.create_task(
+        _serve(websocket, svc, episode_id, subscription, _joined(svc, episode_id))
+    )
+    lost = asyncio.create_task(subscription.lost())
     try:
-        # Sequence number and step in flight first, the database read after: whatever
-        # happens during the read comes again as events (seq > N), so nothing falls between.
-        seq = svc.bus.last_seq(episode_id)
-        runner = svc.manager.runner(episode_id)
-        current = in_flight(runner) if runner is not None else None
+        await asyncio.wait({serving, lost}, return_when=asyncio.FIRST_COMPLETED)
+        if serving.done():
+            serving.result()  # a failure other than the peer leaving is the server's to log
+        else:
+            # Too far behind, maybe stuck in a send to a peer that stopped reading.
+            await _cancel(serving)
+            await _drop(websocket)
+    finally:
+        await _cancel(lost)
+        await _cancel(serving)
+        subscription.close()
+
+
+async def _cancel(task: asyncio.Task[None]) -> None:
+    if not task.done():
+        task.cancel()
+        with contextlib.suppress(asyncio.CancelledError, Exception):
+            await task
+
+
+def _joined(svc: Services, episode_id: str) -> tuple[int, InFlight | None]:
+    """The sequence number and the step in flight, read as the viewer subscribes."""
+    runner = svc.manager.runner(episode_id)
+    return svc.bus.last_seq(episode_id), in_flight(runner) if runner is not None else None
+
+
+async def _serve(
+    websocket: WebSocket,
+    svc: Services,
+    episode_id: str,
+    subscription: Subscription,
+    joined: tuple[int, InFlight | None],
+) -> None:
+    """The snapshot, then events out and commands in until either side ends.
+
+    `joined` is read at the moment of subscribing, the database after it: whatever happens
+    during the read comes again as events (seq > N), so nothing falls between.
+    """
+    authorized = token_ok(bearer_from_headers(websocket), svc.token)
+    seq, current = joined
+    try:
         try:
             snapshot = await load_detail(svc, episode_id)
         except NotFoundError as exc:
@@ -89,19 +142,29 @@ async def episode_socket(websocket: WebSocket, episode_id: str) -> None:
         receiver = asyncio.create_task(
             _receive_commands(websocket, svc, episode_id, authorized, idle)
         )
-        done, pending = await asyncio.wait({sender, receiver}, return_when=asyncio.FIRST_COMPLETED)
-        for task in pending:
-            task.cancel()
-        for task in pending:
-            with contextlib.suppress(asyncio.CancelledError, Exception):
-                await task
+        try:
+            done, _ = await asyncio.wait({sender, receiver}, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            await _cancel(sender)
+            await _cancel(receiver)
         for task in done:
             if not task.cancelled() and task.exception() is not None:
                 log.debug("websocket %s ended: %r", episode_id, task.exception())
     except WebSocketDisconnect:
         pass
-    finally:
-        subscription.close()
+
+
+async def _drop(websocket: WebSocket) -> None:
+    """Close a viewer that fell too far behind with 1013 (it reconnects for a snapshot).
+
+    Its subscription is already closed, so it costs the bus nothing more. A peer that does not
+    take the close frame within CLOSE_GRACE_S is left to the transport: what is already written
+    to it is bounded (uvicorn waits for the write buffer to drain before every send)."""
+    with contextlib.suppress(Exception):  # the socket may be gone, or never drain
+        await asyncio.wait_for(
+            websocket.close(code=CLOSE_TRY_AGAIN, reason="fell behind; reconnect for a snapshot"),
+            CLOSE_GRACE_S,
+        )
 
 
 async def _send_events(
@@ -109,9 +172,10 @@ async def _send_events(
 ) -> None:
     try:
         async for event in subscription:
-            await websocket.send_text(event.model_dump_json())
-            if isinstance(event, FrameEvent):
-                await websocket.send_bytes(event.jpeg)
+            encoded = event.encoded()  # the one encoding every viewer sends
+            await websocket.send_text(encoded.text)
+            if encoded.binary is not None:
+                await websocket.send_bytes(encoded.binary)
             elif isinstance(event, EpisodeStateEvent) and EpisodeState(event.state).terminal:
                 # A stop sent on this socket gets its ack before the close.
                 with contextlib.suppress(TimeoutError):

@@ -39,6 +39,7 @@ def serve(
     import uvicorn
 
     from server.api.app import create_app
+    from server.api.ws import UVICORN_WS_OPTIONS
     from server.logs import configure
 
     settings = settings_with(host=host, port=port, data_dir=data_dir)
@@ -56,8 +57,8 @@ def serve(
         port=settings.server.port,
         log_level=settings.log_level,
         log_config=None,
-        ws="websockets-sansio",
         lifespan="on",
+        **UVICORN_WS_OPTIONS,
     )
     uvicorn.Server(config).run()
 

@@ -20,6 +20,7 @@ import uvicorn
 from planner.base import Decision
 from robot_driver.robot import Robot
 from server.api.app import create_app
+from server.api.ws import UVICORN_WS_OPTIONS
 from server.backends import BackendEntry, BackendRegistry, BackendSpec, default_backends
 from server.events import Event, Subscription
 from server.planners import (
@@ -168,7 +169,7 @@ async def live_server(settings: Settings, lab: Lab | None = None) -> AsyncIterat
     sock = free_socket()
     port = sock.getsockname()[1]
     config = uvicorn.Config(
-        app, log_level="warning", lifespan="on", ws="websockets-sansio", timeout_graceful_shutdown=5
+        app, log_level="warning", lifespan="on", timeout_graceful_shutdown=5, **UVICORN_WS_OPTIONS
     )
     server = uvicorn.Server(config)
     task = asyncio.create_task(server.serve(sockets=[sock]))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+
 import pytest
 
 from server.events import (
@@ -52,3 +54,40 @@ async def test_subscriber_flooded_with_control_events_is_closed_as_overflowed() 
         await sub.get()
     with pytest.raises(SubscriberOverflowError):
         await sub.get()
+
+
+async def test_an_event_is_encoded_once_and_shared() -> None:
+    bus = EventBus()
+    published = bus.publish(frame())
+    encoded = published.encoded()
+    assert encoded is published.encoded()
+    assert encoded.text == published.model_dump_json() and encoded.json == encoded.text.encode()
+    assert encoded.binary is published.jpeg
+    assert decision().encoded().binary is None
+    bus.publish(published)  # stamped again: a new seq, so a new encoding
+    again = published.encoded()
+    assert again is not encoded and f'"seq":{published.seq}' in again.text
+
+
+async def test_an_overflowed_subscriber_is_lost_and_counted_once() -> None:
+    lost: list[int] = []
+    bus = EventBus(queue_size=2, on_overflow=lambda: lost.append(1))
+    sub = bus.subscribe("e")
+    for index in range(3):
+        bus.publish(decision(step=index))
+    async with asyncio.timeout(1):
+        await sub.lost()
+    bus.publish(decision())
+    assert lost == [1] and bus.overflowed == 1 and not bus.subscriptions("e")
+
+
+async def test_publishing_touches_only_the_episode_and_catch_all_subscribers() -> None:
+    bus = EventBus()
+    mine, other, every = bus.subscribe("e"), bus.subscribe("other"), bus.subscribe()
+    bus.publish(decision("e"))
+    assert (len(mine), len(other), len(every)) == (1, 0, 1)
+    assert bus.subscriptions("e") == [mine] and bus.subscriptions(None) == [every]
+    other.close()
+    assert bus.has_subscribers("other")  # the catch-all one still listens
+    every.close()
+    assert not bus.has_subscribers("other") and bus.has_subscribers("e")

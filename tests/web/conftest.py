@@ -23,6 +23,7 @@ import uvicorn
 from playwright.sync_api import Browser, Page, sync_playwright
 
 from server.api.app import create_app
+from server.api.ws import UVICORN_WS_OPTIONS
 from server.settings import ModelSettings, RunnerSettings, Settings
 
 CHROMIUM = "/usr/bin/chromium"
@@ -106,9 +107,9 @@ def serve(settings: Settings) -> Iterator[LiveService]:
         uvicorn.Config(
             create_app(settings),
             log_level="warning",
-            ws="websockets-sansio",
             lifespan="on",
             access_log=False,
+            **UVICORN_WS_OPTIONS,
         )
     )
     sock = free_socket()
