@@ -97,5 +97,16 @@ class FrameStore:
         sha = await asyncio.to_thread(self._write, data, suffix)
         return StoredFrame(sha, self.relative_path(sha, suffix), width, height, len(data))
 
+    async def save_jpeg(self, rgb: npt.NDArray[np.uint8]) -> tuple[bytes, StoredFrame]:
+        """Encode RGB as JPEG and store it, in one trip to a thread (a step's decision frame)."""
+
+        def encode_and_write() -> tuple[bytes, str]:
+            jpeg = encode_jpeg(rgb)
+            return jpeg, self._write(jpeg, ".jpg")
+
+        jpeg, sha = await asyncio.to_thread(encode_and_write)
+        height, width = rgb.shape[:2]
+        return jpeg, StoredFrame(sha, self.relative_path(sha), int(width), int(height), len(jpeg))
+
     async def read(self, relative: str) -> bytes:
         return await asyncio.to_thread(self.absolute(relative).read_bytes)

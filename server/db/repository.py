@@ -11,6 +11,8 @@ from datetime import UTC, datetime
 from typing import Any
 
 from sqlalchemy import select, update
+from sqlalchemy.dialects.postgresql import insert as pg_insert
+from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.ext.asyncio import AsyncSession
 from sqlalchemy.orm import selectinload
 
@@ -66,24 +68,28 @@ async def update_episode(session: AsyncSession, episode_id: str, **values: Any) 
     await session.execute(update(Episode).where(Episode.id == episode_id).values(**values))
 
 
-async def frame_row(session: AsyncSession, stored: StoredFrame) -> Frame:
-    """The frames row for a stored file, created on first sight of its hash."""
-    existing = (
-        await session.execute(select(Frame).where(Frame.sha256 == stored.sha256))
-    ).scalar_one_or_none()
-    if existing is not None:
-        return existing
-    frame = Frame(
-        sha256=stored.sha256,
-        path=stored.path,
-        width=stored.width,
-        height=stored.height,
-        size=stored.size,
-        created_at=utcnow(),
-    )
-    session.add(frame)
-    await session.flush()
-    return frame
+async def frame_id(session: AsyncSession, stored: StoredFrame) -> int:
+    """The id of the frames row for a stored file, created on first sight of its hash.
+
+    One `INSERT … ON CONFLICT DO NOTHING RETURNING id` (SQLite and PostgreSQL), so it can run
+    inside the step's transaction: another episode storing the same picture at the same time
+    makes it wait or do nothing, never fail (the id is then read by hash).
+    """
+    values = {
+        "sha256": stored.sha256,
+        "path": stored.path,
+        "width": stored.width,
+        "height": stored.height,
+        "size": stored.size,
+        "created_at": utcnow(),
+    }
+    insert = sqlite_insert if session.get_bind().dialect.name == "sqlite" else pg_insert
+    statement = insert(Frame).values(**values).on_conflict_do_nothing(index_elements=["sha256"])
+    created = (await session.execute(statement.returning(Frame.id))).scalar_one_or_none()
+    if created is not None:
+        return created
+    existing = select(Frame.id).where(Frame.sha256 == stored.sha256)
+    return (await session.execute(existing)).scalar_one()
 
 
 async def add_step(session: AsyncSession, step: Step, calls: Sequence[ModelCall]) -> Step:

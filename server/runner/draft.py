@@ -22,8 +22,7 @@ class StepDraft:
     t0: float
     pose_before: Pose | None = None
     frame: StoredFrame | None = None
-    frame_id: int | None = None
-    depth_id: int | None = None
+    depth: StoredFrame | None = None
     intrinsics: dict[str, Any] | None = None
     decision: Decision | None = None
     cost: DecisionCost | None = None

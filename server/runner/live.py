@@ -23,7 +23,6 @@ from server.runner.recorder import Recorder, pose_dict
 from vlmpc_types import Observation, Pose
 
 log = logging.getLogger(__name__)
-FramePublished = tuple[StoredFrame | None, int | None]
 
 
 class FramePublisher:
@@ -45,18 +44,20 @@ class FramePublisher:
 
     async def publish(
         self, observation: Observation, *, step: int, live: bool, store: bool
-    ) -> FramePublished:
-        """Encode (in a thread), optionally store, and publish one frame and the pose with it."""
+    ) -> StoredFrame | None:
+        """Encode and optionally store (one trip to a thread), and publish one frame and the
+        pose with it. A stored frame's row is written with its step (`Recorder.record_step`)."""
         watched = self.watched
         if observation.pose is not None:
             self.publish_pose(observation.pose, live=live)
         if not store and not watched:
-            return None, None
-        jpeg = await asyncio.to_thread(encode_jpeg, observation.rgb)
+            return None
+        stored: StoredFrame | None = None
+        if store:
+            jpeg, stored = await self.recorder.frames.save_jpeg(observation.rgb)
+        else:
+            jpeg = await asyncio.to_thread(encode_jpeg, observation.rgb)
         height, width = observation.rgb.shape[:2]
-        stored, frame_id = (
-            await self.recorder.store_frame(jpeg, width, height) if store else (None, None)
-        )
         if watched:
             self.bus.publish(
                 FrameEvent(
@@ -71,7 +72,7 @@ class FramePublisher:
                     jpeg=jpeg,
                 )
             )
-        return stored, frame_id
+        return stored
 
 
 class LiveFrames:
@@ -85,7 +86,7 @@ class LiveFrames:
         self.fps = fps
         self.pushed = pushed
         self._task: asyncio.Task[None] | None = None
-        self._encoding: asyncio.Future[FramePublished] | None = None
+        self._encoding: asyncio.Future[StoredFrame | None] | None = None
         self._step = 0
 
     def start(self, step: int, observe: Callable[[], Awaitable[Observation]]) -> None:
@@ -115,7 +116,7 @@ class LiveFrames:
         )
         self._encoding.add_done_callback(self._log_failure)
 
-    def _log_failure(self, task: asyncio.Future[FramePublished]) -> None:
+    def _log_failure(self, task: asyncio.Future[StoredFrame | None]) -> None:
         if not task.cancelled() and task.exception() is not None:
             log.warning(
                 "episode %s: live frame failed: %s", self.frames.episode_id, task.exception()

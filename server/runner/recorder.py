@@ -1,9 +1,10 @@
 """Writes what the runner does to the database: one unit of work per step, committed at once.
 
 The runner awaits `record_step()` before the next skill starts, so a crash loses at most the
-step in flight. Frame rows are content-addressed and committed on their own (two episodes that
-see the same picture share a row; a frame row without a step is harmless). An episode's end
-that finds the database down is written once it answers again (`record_end_when_back`).
+step in flight. A step's frames are files written as they are seen; their rows, content-
+addressed (two episodes that see the same picture share one), are written in the step's own
+transaction, so a step costs one commit. A frame file without a row is harmless. An episode's
+end that finds the database down is written once it answers again (`record_end_when_back`).
 """
 
 from __future__ import annotations
@@ -15,13 +16,12 @@ from datetime import datetime
 from typing import Any
 
 from sqlalchemy import select
-from sqlalchemy.exc import IntegrityError
 from sqlalchemy.ext.asyncio import AsyncSession, async_sessionmaker
 from sqlalchemy.orm import selectinload
 
 from server.db import repository as repo
 from server.db.frames import FrameStore, StoredFrame, encode_depth_png
-from server.db.models import Frame, ModelCall, Step
+from server.db.models import ModelCall, Step
 from server.runner.draft import StepDraft
 from server.runner.totals import Totals
 from vlmpc_types import Observation, Pose, SkillCommand
@@ -54,33 +54,16 @@ class Recorder:
         self.sessions = sessions
         self.frames = frames
 
-    async def store_frame(
-        self, data: bytes, width: int, height: int, suffix: str = ".jpg"
-    ) -> tuple[StoredFrame, int]:
-        """Store an encoded image (JPEG colour, or PNG depth with `suffix=".png"`) and its row."""
-        stored = await self.frames.save(data, width, height, suffix)
-        async with self.sessions() as session:
-            try:
-                row = await repo.frame_row(session, stored)
-                await session.commit()
-            except IntegrityError:
-                await session.rollback()
-                row = (
-                    await session.execute(select(Frame).where(Frame.sha256 == stored.sha256))
-                ).scalar_one()
-            return stored, row.id
-
     async def store_depth(
         self, observation: Observation
-    ) -> tuple[int | None, dict[str, Any] | None]:
-        """Keep the observation's depth (PNG, encoded in a thread) and its intrinsics."""
+    ) -> tuple[StoredFrame | None, dict[str, Any] | None]:
+        """Keep the observation's depth (PNG file, encoded in a thread) and its intrinsics."""
         intrinsics = asdict(observation.intrinsics) if observation.intrinsics else None
         if observation.depth is None:
             return None, intrinsics
         png = await asyncio.to_thread(encode_depth_png, observation.depth)
         height, width = observation.depth.shape[:2]
-        _, frame_id = await self.store_frame(png, int(width), int(height), ".png")
-        return frame_id, intrinsics
+        return await self.frames.save(png, int(width), int(height), ".png"), intrinsics
 
     async def update_episode(self, episode_id: str, **values: Any) -> None:
         async with self.sessions() as session:
@@ -147,8 +130,6 @@ class Recorder:
             stopped=result.stopped if result else draft.command is not None,
             moved=result.moved if result else None,
             goal_reached=result.goal_reached if result else False,
-            frame_id=draft.frame_id,
-            depth_frame_id=draft.depth_id,
             intrinsics=draft.intrinsics,
         )
         calls = [
@@ -164,6 +145,10 @@ class Recorder:
             for attempt, call in enumerate(draft.cost.calls if draft.cost else ())
         ]
         async with self.sessions() as session:
+            if draft.frame is not None:
+                step.frame_id = await repo.frame_id(session, draft.frame)
+            if draft.depth is not None:
+                step.depth_frame_id = await repo.frame_id(session, draft.depth)
             await repo.add_step(session, step, calls)
             await repo.update_episode(session, episode_id, **totals.columns())
             await session.commit()

@@ -74,11 +74,11 @@ class StepRun:
         parts, draft = self.parts, self.draft
         observation = await parts.robot.observe()
         draft.pose_before = observation.pose
-        draft.frame, draft.frame_id = await parts.live.frames.publish(
+        draft.frame = await parts.live.frames.publish(
             observation, step=self.index, live=False, store=True
         )
         if parts.settings.keeps_depth(parts.config.backend):
-            draft.depth_id, draft.intrinsics = await parts.recorder.store_depth(observation)
+            draft.depth, draft.intrinsics = await parts.recorder.store_depth(observation)
         return observation
 
     async def _decide(self, observation: Observation) -> Decision | None:
