@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import secrets
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from sqlalchemy.ext.asyncio import AsyncEngine, AsyncSession, async_sessionmaker
 
+from server.api.snapshots import Snapshots
 from server.backends import BackendRegistry
 from server.events import EventBus
 from server.metrics import Metrics
@@ -30,6 +31,7 @@ class Services:
     planners: PlannerRegistry
     token: str
     revision: str | None
+    snapshots: Snapshots = field(default_factory=Snapshots)
 
 
 def load_or_create_token(settings: Settings) -> str:

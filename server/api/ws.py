@@ -41,9 +41,10 @@ from server.api.deps import bearer_from_headers, token_ok
 from server.api.episodes import load_detail
 from server.api.errors import status_and_reason, ws_close_code
 from server.api.services import Services
+from server.api.snapshots import Snapshot
 from server.errors import AuthError, BadRequestError, NotFoundError, ServiceError
 from server.events import EpisodeStateEvent, SubscriberOverflowError, Subscription
-from server.runner.inflight import InFlight, in_flight
+from server.runner.inflight import in_flight
 from server.runner.operator import OperatorChoice
 from server.schemas import OperatorDecision
 from server.state import EpisodeState
@@ -72,9 +73,16 @@ async def episode_socket(websocket: WebSocket, episode_id: str) -> None:
     svc: Services = websocket.app.state.services
     await websocket.accept()
     subscription = svc.bus.subscribe(episode_id)
-    serving = asyncio.create_task(
-        _serve(websocket, svc, episode_id, subscription, _joined(svc, episode_id))
+    # The sequence number and the step in flight at the moment of subscribing; viewers who
+    # join at the same moment share one snapshot (`server.api.snapshots`).
+    runner = svc.manager.runner(episode_id)
+    snapshot = svc.snapshots.join(
+        episode_id,
+        svc.bus.last_seq(episode_id),
+        in_flight(runner) if runner is not None else None,
+        lambda: load_detail(svc, episode_id),
     )
+    serving = asyncio.create_task(_serve(websocket, svc, episode_id, subscription, snapshot))
     lost = asyncio.create_task(subscription.lost())
     try:
         await asyncio.wait({serving, lost}, return_when=asyncio.FIRST_COMPLETED)
@@ -97,43 +105,23 @@ async def _cancel(task: asyncio.Task[None]) -> None:
             await task
 
 
-def _joined(svc: Services, episode_id: str) -> tuple[int, InFlight | None]:
-    """The sequence number and the step in flight, read as the viewer subscribes."""
-    runner = svc.manager.runner(episode_id)
-    return svc.bus.last_seq(episode_id), in_flight(runner) if runner is not None else None
-
-
 async def _serve(
     websocket: WebSocket,
     svc: Services,
     episode_id: str,
     subscription: Subscription,
-    joined: tuple[int, InFlight | None],
+    snapshot: asyncio.Future[Snapshot],
 ) -> None:
-    """The snapshot, then events out and commands in until either side ends.
-
-    `joined` is read at the moment of subscribing, the database after it: whatever happens
-    during the read comes again as events (seq > N), so nothing falls between.
-    """
+    """The snapshot, then events out and commands in until either side ends."""
     authorized = token_ok(bearer_from_headers(websocket), svc.token)
-    seq, current = joined
     try:
         try:
-            snapshot = await load_detail(svc, episode_id)
+            joined = await asyncio.shield(snapshot)
         except NotFoundError as exc:
             await websocket.close(code=exc.ws_close_code, reason=exc.reason)
             return
-        if current is not None and current.step < snapshot["step_count"]:
-            current = None  # recorded during the read: it is in the snapshot's steps
-        await websocket.send_json(
-            {
-                "type": "snapshot",
-                "episode": snapshot,
-                "seq": seq,
-                "current": current.model_dump(mode="json") if current else None,
-            }
-        )
-        if EpisodeState(snapshot["state"]).terminal and svc.manager.runner(episode_id) is None:
+        await websocket.send_text(joined.text)
+        if joined.state.terminal and svc.manager.runner(episode_id) is None:
             await websocket.close(code=CLOSE_NORMAL, reason="episode has ended")
             return
         idle = asyncio.Event()

@@ -195,3 +195,36 @@ async def test_a_stalled_viewer_is_dropped_and_nobody_waits_for_it(
         assert viewer.close_code == 1000
         check_viewer(viewer, events)
         assert json.loads(viewer.messages[-1][0])["seq"] > dropped_at[0]
+
+
+async def test_viewers_joining_at_once_share_one_snapshot(
+    server: LiveServer, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    server.lab.goal_after = 3
+    created = await server.create()
+    episode_id = created["id"]
+    await server.wait_ended(episode_id)
+    loads: list[str] = []
+    release = asyncio.Event()
+    real_load = ws_module.load_detail
+
+    async def held_load(svc: Any, wanted: str, since: int | None = None) -> dict[str, Any]:
+        loads.append(wanted)
+        await release.wait()  # every viewer below joins while this read is under way
+        return await real_load(svc, wanted, since)
+
+    monkeypatch.setattr(ws_module, "load_detail", held_load)
+    url = f"{server.ws_url}/ws/episodes/{episode_id}"
+    sockets = [await connect(url) for _ in range(VIEWERS)]
+    release.set()
+    texts = [await ws.recv() for ws in sockets]
+    for ws in sockets:
+        await ws.close()
+    assert loads == [episode_id]
+    assert all(text is not None and text == texts[0] for text in texts)
+    snapshot = json.loads(texts[0])
+    assert snapshot["type"] == "snapshot" and len(snapshot["episode"]["steps"]) == 3
+    assert not server.app_state().snapshots  # nothing kept once built: a later viewer reads
+    async with connect(url) as late:
+        assert json.loads(await late.recv())["episode"]["id"] == episode_id
+    assert loads == [episode_id, episode_id]
