@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import hashlib
 import os
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,7 +88,8 @@ class FrameStore:
         target = self.absolute(self.relative_path(sha, suffix))
         if not target.exists():
             target.parent.mkdir(parents=True, exist_ok=True)
-            partial = target.with_suffix(f".{os.getpid()}.part")
+            # One partial file per writer: two threads may store the same picture at once.
+            partial = target.with_suffix(f".{os.getpid()}-{threading.get_ident()}.part")
             partial.write_bytes(data)
             os.replace(partial, target)
         return sha
