@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import secrets
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from sqlalchemy.ext.asyncio import AsyncEngine, AsyncSession, async_sessionmaker
 
+from server.api.snapshots import Snapshots
 from server.backends import BackendRegistry
 from server.coursework.work import CourseWork
 from server.events import EventBus
@@ -33,6 +34,7 @@ class Services:
     revision: str | None
     #: map renders and course lookups, off the event loop (server.coursework)
     course_work: CourseWork
+    snapshots: Snapshots = field(default_factory=Snapshots)
 
 
 def load_or_create_token(settings: Settings) -> str:

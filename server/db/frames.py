@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import hashlib
 import os
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,7 +88,8 @@ class FrameStore:
         target = self.absolute(self.relative_path(sha, suffix))
         if not target.exists():
             target.parent.mkdir(parents=True, exist_ok=True)
-            partial = target.with_suffix(f".{os.getpid()}.part")
+            # One partial file per writer: two threads may store the same picture at once.
+            partial = target.with_suffix(f".{os.getpid()}-{threading.get_ident()}.part")
             partial.write_bytes(data)
             os.replace(partial, target)
         return sha
@@ -96,6 +98,17 @@ class FrameStore:
         """Store encoded image bytes (`.jpg` colour or `.png` depth) once."""
         sha = await asyncio.to_thread(self._write, data, suffix)
         return StoredFrame(sha, self.relative_path(sha, suffix), width, height, len(data))
+
+    async def save_jpeg(self, rgb: npt.NDArray[np.uint8]) -> tuple[bytes, StoredFrame]:
+        """Encode RGB as JPEG and store it, in one trip to a thread (a step's decision frame)."""
+
+        def encode_and_write() -> tuple[bytes, str]:
+            jpeg = encode_jpeg(rgb)
+            return jpeg, self._write(jpeg, ".jpg")
+
+        jpeg, sha = await asyncio.to_thread(encode_and_write)
+        height, width = rgb.shape[:2]
+        return jpeg, StoredFrame(sha, self.relative_path(sha), int(width), int(height), len(jpeg))
 
     async def read(self, relative: str) -> bytes:
         return await asyncio.to_thread(self.absolute(relative).read_bytes)
