@@ -17,32 +17,12 @@ from starlette.websockets import WebSocket
 
 import server.api.ws as ws_module
 import server.events as events_module
+from server.eval.fingerprint import STEP_FIELDS
 from server.events import Encoded, Event, FrameEvent, Subscription
 from tests.server.harness import LiveServer
 from tests.server.wsclient import Raw, connect, read_raw, stalled_socket
 
 VIEWERS = 30
-#: Fields of a recorded step that do not depend on timing.
-STEP_FIELDS = (
-    "index",
-    "source",
-    "proposed_skill",
-    "proposed_magnitude",
-    "skill",
-    "magnitude",
-    "progress",
-    "reasoning",
-    "plan",
-    "error",
-    "skill_seconds",
-    "applied",
-    "pose_before",
-    "pose_after",
-    "stopped",
-    "moved",
-    "goal_reached",
-    "frame_sha256",
-)
 
 
 async def published(reference: Subscription, episode_id: str) -> list[Event]:
