@@ -30,7 +30,6 @@ os.environ.setdefault(
 from planner.skills import load_skill_table
 from robot_driver.sim.generator import GENERATOR_VERSION, GeneratorError, generate
 from robot_driver.sim.witness import check
-from vlmpc_types import Magnitude, Skill
 
 
 def _seeds(text: str) -> list[int]:
@@ -57,7 +56,7 @@ def main() -> None:
     parser.add_argument("--write", type=Path, default=None, help="folder for the course files")
     args = parser.parse_args()
     table = load_skill_table("paper")
-    skills = {(s, m): table.command(s, m) for s in Skill for m in Magnitude}
+    skills = table.in_order()
     gen_s, check_s, witness_s, candidates, cpu_s = [], [], [], [], []
     rejections: Counter[str] = Counter()
     failed: list[int] = []

@@ -84,6 +84,11 @@ class SkillTable:
     def command(self, skill: Skill, magnitude: Magnitude) -> SkillCommand:
         return self.commands[(skill, magnitude)]
 
+    def in_order(self) -> dict[tuple[Skill, Magnitude], SkillCommand]:
+        """Every command, skills in `Skill` order and magnitudes in `Magnitude` order: the
+        order the referee's search tries them in, so a generated course depends on it."""
+        return {(s, m): self.command(s, m) for s in Skill for m in Magnitude}
+
     @classmethod
     def from_mapping(cls, data: object, source: str = "<data>") -> SkillTable:
         try:

@@ -26,14 +26,13 @@ if TYPE_CHECKING:
 
 def _skills(table: str) -> Skills:
     from planner.skills import SkillTableError, load_skill_table
-    from vlmpc_types import Magnitude, Skill
 
     try:
         loaded = load_skill_table(table)
     except SkillTableError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from exc
-    return {(s, m): loaded.command(s, m) for s in Skill for m in Magnitude}
+    return loaded.in_order()
 
 
 def courses_generate(

@@ -27,7 +27,7 @@ from planner.skills import SkillTable, load_skill_table
 from robot_driver.sim import generator
 from robot_driver.sim.course import load_course, load_course_file
 from robot_driver.sim.witness import check
-from vlmpc_types import Magnitude, Skill
+from server.eval.machine import libraries
 
 # The other kernel path: every run-time choice by CPU features turned down to what any x86-64
 # CPU with AVX runs (MuJoCo's wheel is built for AVX, so no CPU without it runs vlmpc).
@@ -39,8 +39,6 @@ BASELINE_KERNELS_ENV = {
     "OPENBLAS_CORETYPE": "Prescott",
     "GALLIUM_OVERRIDE_CPU_CAPS": "avx",
 }
-# The packages whose versions the fingerprints depend on (constraints.txt pins them).
-NUMERIC_PACKAGES = ("mujoco", "numpy", "opencv-python-headless")
 
 GENERATOR_SEEDS = (20, 26)  # an indoor and an outdoor seed that once differed across CPUs
 REFEREE_COURSES = ("indoor-2", "outdoor-1")
@@ -103,15 +101,10 @@ def digest(value: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _skills(table: SkillTable) -> dict[Any, Any]:
-    return {(s, m): table.command(s, m) for s in Skill for m in Magnitude}
-
-
-def generator_print(seed: int, table: SkillTable, keep: Path | None = None) -> Print:
-    """The generated course for `seed` (its file kept in the folder `keep` when given)."""
-    made = generator.generate(seed, _skills(table))
-    if keep is not None:
-        (keep / f"{made.spec.name}.toml").write_text(made.text, encoding="utf-8")
+def generator_print(seed: int, table: SkillTable, keep: Path) -> Print:
+    """The generated course for `seed`; its file is kept in the folder `keep`."""
+    made = generator.generate(seed, table.in_order())
+    (keep / f"{made.spec.name}.toml").write_text(made.text, encoding="utf-8")
     witness = made.spec.witness
     assert witness is not None
     summary = f"{made.spec.name}: {len(witness.skills)} skills, {witness.skill_seconds} s"
@@ -119,7 +112,7 @@ def generator_print(seed: int, table: SkillTable, keep: Path | None = None) -> P
 
 
 def referee_print(course: str, table: SkillTable) -> Print:
-    result = check(load_course_file(course), _skills(table), generator.LAYOUT_SEED)
+    result = check(load_course_file(course), table.in_order(), generator.LAYOUT_SEED)
     facts = {k: result.to_dict()[k] for k in ("solvable", "witness", "witness_skill_seconds")}
     facts["naive"] = result.naive
     summary = f"{course}: {', '.join(result.witness)} = {result.witness_skill_seconds} s"
@@ -216,21 +209,16 @@ def fingerprints(
             source = course
             if course.startswith("generated:"):
                 number = int(course.split(":")[1])
-                files = list(made.glob(f"gen*-{number}.toml"))
-                if not files:
+                if not any(made.glob(f"*-{number}.toml")):
                     generator_print(number, table, made)
-                    files = list(made.glob(f"gen*-{number}.toml"))
-                source = str(files[0])
+                source = str(next(made.glob(f"*-{number}.toml")))
             out[f"episode:{course}:{method}:{seed}"] = episode_print(source, method, seed)
     shutil.rmtree(made, ignore_errors=True)
     return {key: value.to_dict() for key, value in out.items()}
 
 
-def versions() -> dict[str, str]:
-    """The numeric packages' versions, and Debian's Mesa (the head camera's rasterizer)."""
-    from importlib.metadata import version
-
-    found = {name: version(name) for name in NUMERIC_PACKAGES}
+def versions() -> dict[str, str | None]:
+    """The numeric libraries' versions, and Debian's Mesa (the head camera's rasterizer)."""
     try:
         mesa = subprocess.run(
             ["dpkg-query", "-W", "-f", "${Version}", "libgl1-mesa-dri"],
@@ -240,7 +228,7 @@ def versions() -> dict[str, str]:
         ).stdout
     except (OSError, subprocess.CalledProcessError):
         mesa = "unknown"
-    return found | {"mesa": mesa or "unknown"}
+    return libraries() | {"mesa": mesa or "unknown"}
 
 
 def main(argv: list[str] | None = None) -> None:

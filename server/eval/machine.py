@@ -161,11 +161,16 @@ def machine_info() -> dict[str, Any]:
         "openblas": {"corename": openblas_corename(), **openblas_build()},
         "opencv_cpu": opencv_cpu(),
         "env": environment(),
-        "libraries": {
-            "numpy": _module_version("numpy"),
-            "mujoco": _module_version("mujoco"),
-            "opencv": _module_version("cv2"),
-        },
+        "libraries": libraries(),
+    }
+
+
+def libraries() -> dict[str, str | None]:
+    """The numpy, MuJoCo and OpenCV builds imported here (what a seed's results depend on)."""
+    return {
+        "numpy": _module_version("numpy"),
+        "mujoco": _module_version("mujoco"),
+        "opencv": _module_version("cv2"),
     }
 
 

@@ -65,10 +65,9 @@ def expand_suite(
         raise SweepError("--count must be at least 1")
     from planner.skills import load_skill_table
     from robot_driver.sim.generator import GENERATOR_VERSION, GeneratorError, generate
-    from vlmpc_types import Magnitude, Skill
 
     table = load_skill_table("paper")
-    skills = {(s, m): table.command(s, m) for s in Skill for m in Magnitude}
+    skills = table.in_order()
     folder = CourseCatalog.from_settings(settings).upload_folder
     folder.mkdir(parents=True, exist_ok=True)
     files: list[Path] = []

@@ -220,13 +220,13 @@ class GoalHook:
             if await asyncio.to_thread(self.judge_live, await observe()):
                 return
 
-    def after_skill(self, runner: EpisodeControl, step: int, skill: str) -> bool:
-        """A skill cut short because a live frame showed the goal: say so (a `goal_verdict`
-        event) and, with the detector deciding, end the episode as a success after this step.
-        With the operator deciding, the next observation proposes it. True when it was."""
+    def after_skill(self, runner: EpisodeControl, step: int, skill: str) -> None:
+        """After a skill cut short because a live frame showed the goal: say so (a
+        `goal_verdict` event) and, with the detector deciding, end the episode as a success
+        after this step. With the operator deciding, the next observation proposes it."""
         verdict, self.seen = self.seen, None
         if verdict is None:
-            return False
+            return
         reason = f"{verdict.reason}, seen during {skill}"
         runner.bus.publish(
             GoalVerdictEvent(
@@ -240,7 +240,6 @@ class GoalHook:
         )
         if self.mode == "detector":
             runner.request_success(f"goal detector: {reason}")
-        return True
 
     def annotate(self, observation: Observation, decision: Decision) -> Decision:
         """Say in the reasoning that the robot's camera gave no depth, when the planner did

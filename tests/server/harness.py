@@ -34,6 +34,21 @@ from server.settings import Settings
 from tests.server.fakes import FakeRobot, ScriptedPlanner, walk
 
 TOKEN = "test-token-0123456789"
+#: A small uploadable course (fill in `name`): a cushion across a room, the toy beyond it.
+CUSHION_COURSE = """name = "{name}"
+title = "My couch"
+setting = "indoor"
+bounds = [-1.0, 4.0, -1.5, 1.5]
+[goal]
+x = 2.5
+y = 0.0
+[[obstacles]]
+kind = "cushion"
+x = 1.2
+y = 0.0
+size = [0.4, 3.0, 0.1]
+"""
+TOML = {"Content-Type": "application/toml"}
 
 
 @dataclass

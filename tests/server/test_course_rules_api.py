@@ -22,7 +22,7 @@ from server.cli.main import app
 from server.courses import CourseCatalog
 from server.errors import BadRequestError
 from server.settings import CourseSettings
-from tests.server.harness import LiveServer, live_server, make_settings
+from tests.server.harness import TOML, LiveServer, live_server, make_settings
 from tests.sim.course_strategies import PROFILE, loads_and_builds
 from tests.sim.course_strategies import courses as course_data
 
@@ -38,7 +38,6 @@ x = 1.2
 y = 0.0
 size = [0.1, 3.0, 0.1]
 """
-TOML = {"Content-Type": "application/toml"}
 SPINNING = COURSE.format(name="spinning").replace("y = 0.0\nsize", "y = 0.0\nyaw_deg = inf\nsize")
 FAT_LOG = COURSE.format(name="fat-log").replace("[0.1, 3.0, 0.1]", "[0.3, 3.0, 0.1]")
 

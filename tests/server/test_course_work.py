@@ -26,21 +26,10 @@ from server.coursework.renders import MAX_WAITING, MapRenders, PngCache, course_
 from server.errors import BusyError
 from server.settings import CourseSettings
 from tests.server.big_courses import largest_course
-from tests.server.harness import LiveServer, live_server, make_settings
+from tests.server.harness import CUSHION_COURSE, LiveServer, live_server, make_settings
 
 PNG = b"\x89PNG\r\n\x1a\n"
-SMALL = """name = "small-one"
-setting = "indoor"
-bounds = [-1.0, 4.0, -1.5, 1.5]
-[goal]
-x = 2.5
-y = 0.0
-[[obstacles]]
-kind = "cushion"
-x = 1.2
-y = 0.0
-size = [0.4, 3.0, 0.1]
-"""
+SMALL = CUSHION_COURSE.format(name="small-one")
 WITHIN = 120.0  # generous: worker start-up and a 3000-geom render on a loaded 2-core box
 
 

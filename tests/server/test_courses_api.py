@@ -11,22 +11,9 @@ import numpy as np
 import pytest
 
 from server.settings import CourseSettings
-from tests.server.harness import LiveServer, live_server, make_settings
+from tests.server.harness import CUSHION_COURSE, TOML, LiveServer, live_server, make_settings
 
-COURSE = """name = "{name}"
-title = "My couch"
-setting = "indoor"
-bounds = [-1.0, 4.0, -1.5, 1.5]
-[goal]
-x = 2.5
-y = 0.0
-[[obstacles]]
-kind = "cushion"
-x = 1.2
-y = 0.0
-size = [0.4, 3.0, 0.1]
-"""
-TOML = {"Content-Type": "application/toml"}
+COURSE = CUSHION_COURSE
 
 
 @pytest.fixture

@@ -21,7 +21,6 @@ from robot_driver.sim.course import load_course_file
 from robot_driver.sim.witness import NAIVE, check
 from robot_driver.sim.witness_search import Referee, Skills
 from server.cli.main import app
-from vlmpc_types import Magnitude, Skill
 
 KEPT = Path(__file__).parent / "data" / "generated"
 KEPT_FILES = sorted(KEPT.glob("*.toml"))
@@ -31,7 +30,7 @@ runner = CliRunner()
 
 @pytest.fixture(scope="module")
 def skills(table: SkillTable) -> Skills:
-    return {(s, m): table.command(s, m) for s in Skill for m in Magnitude}
+    return table.in_order()
 
 
 def test_compose_is_deterministic_and_varied() -> None:
