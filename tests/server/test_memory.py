@@ -1,9 +1,15 @@
 """The heap trimmer gives back what a thread freed: glibc keeps a worker thread's freed heap
-(as it kept a finished sim episode's world and renderer) until `malloc_trim` returns it."""
+(as it kept a finished sim episode's world and renderer) until `malloc_trim` returns it.
+
+The scenario runs in a fresh interpreter: in a test worker that has already run hundreds of
+tests, freed memory from earlier ones can serve the churn without the heap growing at all."""
 
 from __future__ import annotations
 
 import asyncio
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
@@ -20,7 +26,7 @@ def churn(kept: Kept) -> None:
     kept.extend(blocks[::50])
 
 
-async def test_freed_heap_goes_back_once_it_has_grown() -> None:
+async def scenario() -> None:
     trimmer = HeapTrimmer(growth_mb=64.0)
     start = resident_mb()
     assert start is not None
@@ -34,3 +40,15 @@ async def test_freed_heap_goes_back_once_it_has_grown() -> None:
     assert after is not None and after < grown - 100, (start, grown, after)
     assert trimmer.trims == 1 and len(kept) == 60
     assert not await trimmer.check()
+
+
+def test_freed_heap_goes_back_once_it_has_grown() -> None:
+    code = "import asyncio; from tests.server.test_memory import scenario; asyncio.run(scenario())"
+    run = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=Path(__file__).parents[2],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
