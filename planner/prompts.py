@@ -22,11 +22,16 @@ from vlmpc_types.datafiles import describe_validation_error, read_toml
 
 PROMPT_PRESETS = ("paper",)
 DEFAULT_PROMPTS = "paper"
-#: placeholders a text part may use (besides {label}, allowed only in the example line)
+#: placeholders every text part may use
 PLACEHOLDERS = frozenset(
     {"robot", "a_robot", "the_robot", "robot_description", "goal", "a_goal", "the_goal"}
     | {"body_offset"}
 )
+#: placeholders only one part may use, filled when it is sent
+PART_PLACEHOLDERS = {
+    "example": frozenset({"label"}),
+    "goal_cut_short": frozenset({"skill", "seconds", "duration"}),
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,7 +78,7 @@ class _PromptFile(BaseModel):
         )
         if missing_defaults:
             raise ValueError(f"defaults: missing {sorted(missing_defaults)}")
-        for required in ("examples_intro", "example", "image_omitted"):
+        for required in ("examples_intro", "example", "image_omitted", "goal_cut_short"):
             if required not in self.text:
                 raise ValueError(f"text: missing part {required!r}")
         for method, spec in self.methods.items():
@@ -86,7 +91,7 @@ class _PromptFile(BaseModel):
             if spec.successive is None and spec.reminder_every:
                 raise ValueError(f"methods.{method}: reminder_every needs a successive prompt")
         for name, text in self.text.items():
-            allowed = PLACEHOLDERS | ({"label"} if name == "example" else set())
+            allowed = PLACEHOLDERS | PART_PLACEHOLDERS.get(name, frozenset())
             for field_name in _placeholders(text, f"text.{name}"):
                 if field_name not in allowed:
                     raise ValueError(
@@ -131,6 +136,7 @@ class MethodPrompts:
     examples_intro: str
     example_line: str
     image_omitted: str
+    goal_cut_short: str
     joiner: str
 
     @property
@@ -144,6 +150,12 @@ class MethodPrompts:
 
     def example_text(self, label: str) -> str:
         return self.example_line.replace("{label}", label)
+
+    def goal_cut_short_text(self, skill: str, seconds: float, duration: float) -> str:
+        """The note that the goal detector stopped `skill` after `seconds` of `duration`."""
+        return self.goal_cut_short.format(
+            skill=skill, seconds=f"{seconds:.1f}", duration=f"{duration:.1f}"
+        )
 
 
 class PromptSet:
@@ -179,7 +191,12 @@ class PromptSet:
         reminder = None
         if spec.reminder_every:
             reminder = self._data.reminder_prefix + initial[:1].lower() + initial[1:]
-        example_line = self._data.text["example"]
+        # the per-part placeholders stay for when the part is sent
+        later = {name: f"{{{name}}}" for names in PART_PLACEHOLDERS.values() for name in names}
+
+        def fill_later(name: str) -> str:
+            return self._data.text[name].format_map({**values, **later}).strip()
+
         return MethodPrompts(
             method=method,
             initial_head=fill(head),
@@ -191,8 +208,11 @@ class PromptSet:
             uses_examples=spec.examples,
             corrective=fill(spec.corrective),
             examples_intro=fill("examples_intro"),
-            example_line=example_line.format_map({**values, "label": "{label}"}).strip(),
+            example_line=fill_later("example"),
             image_omitted=fill("image_omitted"),
+            goal_cut_short=self._data.text["goal_cut_short"]
+            .format_map({**values, **later})
+            .strip(),
             joiner=joiner,
         )
 

@@ -24,7 +24,7 @@ from planner.images import ImageSettings, encode_rgb
 from planner.messages import ImagePart, Message, Part, TextPart
 from planner.parsing import ParsedReply, extract_plan, parse_reply
 from planner.prompts import MethodPrompts
-from vlmpc_types import Observation
+from vlmpc_types import ExecutionResult, Observation
 
 log = logging.getLogger(__name__)
 
@@ -57,6 +57,8 @@ class VlmPlanner(Planner):
         self.max_images = min(limits) if limits else None
         self._history: list[Message] = []
         self._responses = 0
+        #: what the next turn must say about the last skill before the image (the goal cut it)
+        self._note: str | None = None
 
     @property
     def history(self) -> list[Message]:
@@ -66,6 +68,15 @@ class VlmPlanner(Planner):
     def reset(self) -> None:
         self._history.clear()
         self._responses = 0
+        self._note = None
+
+    def observe_result(self, result: ExecutionResult) -> None:
+        """A skill the goal detector cut short (and the episode went on: the operator said
+        not reached) is told in the next turn, so the history is what the robot did."""
+        if result.info.get("goal_seen"):
+            applied = result.applied
+            skill = f"{applied.skill.value} {applied.magnitude.value}"
+            self._note = self.prompts.goal_cut_short_text(skill, result.seconds, applied.duration)
 
     async def decide(self, observation: Observation) -> Decision:
         image = await asyncio.to_thread(
@@ -115,12 +126,15 @@ class VlmPlanner(Planner):
 
     def _user_turn(self, image: ImagePart) -> Message:
         p = self.prompts
+        note, self._note = self._note, None
         if not p.history or self._responses == 0:
-            return self._initial_turn(image)
-        if p.reminder and p.reminder_every and self._responses % p.reminder_every == 0:
-            return Message.user(p.reminder, image)
-        assert p.successive is not None
-        return Message.user(p.successive, image)
+            turn = self._initial_turn(image)
+        elif p.reminder and p.reminder_every and self._responses % p.reminder_every == 0:
+            turn = Message.user(p.reminder, image)
+        else:
+            assert p.successive is not None
+            turn = Message.user(p.successive, image)
+        return turn if note is None else turn.with_parts((TextPart(note), *turn.parts))
 
     def _initial_turn(self, image: ImagePart) -> Message:
         p = self.prompts

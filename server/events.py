@@ -145,6 +145,8 @@ class SkillFinishedEvent(Event):
     stopped: bool
     moved: bool | None
     goal_reached: bool
+    #: the goal detector cut the skill short: the robot stopped where it judged the toy
+    goal_seen: bool = False
 
 
 class PoseEvent(Event):

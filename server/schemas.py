@@ -130,6 +130,7 @@ class StepOut(BaseModel):
     stopped: bool
     moved: bool | None
     goal_reached: bool
+    goal_seen: bool = False
     frame_sha256: str | None = None
     frame_url: str | None = None
 

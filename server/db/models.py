@@ -119,6 +119,8 @@ class Step(Base):
     stopped: Mapped[bool] = mapped_column(Boolean, default=False)
     moved: Mapped[bool | None] = mapped_column(Boolean)
     goal_reached: Mapped[bool] = mapped_column(Boolean, default=False)
+    #: the goal detector cut the skill short (it judged the toy within reach)
+    goal_seen: Mapped[bool] = mapped_column(Boolean, default=False)
     frame_id: Mapped[int | None] = mapped_column(ForeignKey("frames.id"))
     depth_frame_id: Mapped[int | None] = mapped_column(ForeignKey("frames.id"))
     intrinsics: Mapped[dict[str, Any] | None] = mapped_column(JSON)

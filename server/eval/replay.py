@@ -186,6 +186,7 @@ def logged_result(step: Step) -> ExecutionResult | None:
         stopped=step.stopped,
         moved=step.moved,
         goal_reached=step.goal_reached,
+        info={"goal_seen": step.goal_seen},
     )
 
 

@@ -130,6 +130,7 @@ class Recorder:
             stopped=result.stopped if result else draft.command is not None,
             moved=result.moved if result else None,
             goal_reached=result.goal_reached if result else False,
+            goal_seen=bool(result.info.get("goal_seen")) if result else False,
             intrinsics=draft.intrinsics,
         )
         calls = [

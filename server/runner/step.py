@@ -206,6 +206,7 @@ class StepRun:
                 stopped=result.stopped,
                 moved=result.moved,
                 goal_reached=result.goal_reached,
+                goal_seen=bool(result.info.get("goal_seen")),
             )
         )
         if result.pose_after is not None:

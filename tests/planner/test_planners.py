@@ -15,10 +15,11 @@ from planner.history import HistoryPolicy
 from planner.prompts import load_prompts
 from planner.random_planner import RandomPlanner
 from planner.registry import build_planner
+from planner.skills import load_skill_table
 from planner.vlm_planner import VlmPlanner
 from tests.planner.fake_vlm import FakeVlmServer, Scripted
 from tests.planner.frames import observation, write_examples
-from vlmpc_types import Magnitude, Skill
+from vlmpc_types import ExecutionResult, Magnitude, Skill
 
 
 def client_for(server: FakeVlmServer, **settings: Any) -> VlmClient:
@@ -89,6 +90,30 @@ async def test_reminder_repeats_every_six_responses(fake_vlm: FakeVlmServer) -> 
         prompts.successive
     }
     assert [len(r.images()) for r in fake_vlm.requests] == list(range(1, 20))
+
+
+async def test_a_skill_the_goal_cut_short_is_told_in_the_next_turn(
+    fake_vlm: FakeVlmServer,
+) -> None:
+    """The detector stopped Walk Large 3.9 s in and the operator said "not reached": the next
+    query says so before the image; the one after is the plain successive prompt again."""
+    fake_vlm.push("yes Walk Large", "no Left Small", "yes Walk Small")
+    walk = load_skill_table().command(Skill.WALK, Magnitude.LARGE)
+    async with client_for(fake_vlm) as client:
+        planner = build_planner("vlm-pc", client=client)
+        await planner.decide(observation(0))
+        planner.observe_result(ExecutionResult(walk, 3.9, stopped=True, info={"goal_seen": True}))
+        await planner.decide(observation(1))
+        planner.observe_result(ExecutionResult(walk, walk.duration))
+        await planner.decide(observation(2))
+    prompts = load_prompts().for_method("vlm-pc")
+    note = prompts.goal_cut_short_text("Walk Large", 3.9, walk.duration)
+    assert note.startswith("Note: your last action, Walk Large, was stopped after 3.9 of its")
+    assert "the red chew toy within reach" in note
+    assert fake_vlm.requests[1].user_texts() == [note, prompts.successive]
+    assert fake_vlm.requests[2].user_texts() == [prompts.successive]
+    # the note is part of the history the later queries carry
+    assert note in fake_vlm.requests[2].user_texts(index=1)
 
 
 async def test_no_history_sends_one_fresh_prompt_and_image(fake_vlm: FakeVlmServer) -> None:

@@ -46,6 +46,7 @@ export class Timeline {
     el.title = [
       `step ${step.index}: ${step.skill ? `${step.skill} ${step.magnitude}` : "no motion"}`,
       `${seconds.toFixed(1)} s skill, progress ${word}`,
+      step.goal_seen ? "cut short: the goal detector saw the toy within reach" : "",
       step.source !== "planner" ? `operator: ${step.source}` : "",
       step.error ? `error: ${step.error}` : "",
     ].filter(Boolean).join("\n");

@@ -205,7 +205,8 @@ export function mount(view, route) {
         plan.render();
         break;
       case "skill_finished":
-        if (evt.stopped) log(`step ${evt.step}: skill stopped after ${evt.seconds.toFixed(1)} s`);
+        if (evt.goal_seen) log(`step ${evt.step}: ${evt.skill} ${evt.magnitude} cut short after ${evt.seconds.toFixed(1)} s: the goal detector saw the toy within reach`);
+        else if (evt.stopped) log(`step ${evt.step}: skill stopped after ${evt.seconds.toFixed(1)} s`);
         if (evt.goal_reached) log(`step ${evt.step}: goal reached`);
         st.current = null;
         plan.render();

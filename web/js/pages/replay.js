@@ -135,7 +135,7 @@ export function mount(view, route) {
       ["decide", fmtS(s.decide_seconds, 3)],
       ["skill time", fmtS(s.skill_seconds, 2)],
       ["moved", s.moved === null ? "unknown" : s.moved ? "yes" : "no"],
-      ["stopped", s.stopped ? "yes" : "no"],
+      ["stopped", s.goal_seen ? "yes, the goal detector saw the toy within reach" : s.stopped ? "yes" : "no"],
       ["goal", s.goal_reached ? "reached" : "no"],
       ["applied", s.applied ? `vx ${s.applied.vx} · yaw ${s.applied.yaw_speed} · gait ${s.applied.gait} · h ${s.applied.body_height} · ${s.applied.duration} s` : "—"],
       ["tokens", s.usage ? `${fmtNum(s.usage.prompt_tokens || 0)} in / ${fmtNum(s.usage.completion_tokens || 0)} out` : "—"],
