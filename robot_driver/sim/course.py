@@ -32,6 +32,7 @@ from pydantic import (
 
 from robot_driver.sim import course_limits as lim
 from robot_driver.sim.course_limits import Coord, JitterM, Label, Seed, Text, Title, Unit, Yaw
+from robot_driver.sim.light import Light, LightJitter, LightSpec, draw_light
 from robot_driver.sim.obstacle_rules import RuleError
 from robot_driver.sim.obstacles import KINDS, KindFields, KindName, Length, check_kind_fields, parts
 from robot_driver.sim.placed import PlacedObstacle
@@ -86,6 +87,10 @@ class Jitter(StartJitter):
     """± ranges of an obstacle drawn per trial (metres, degrees, colour channel)."""
 
     colour: Annotated[float, Field(ge=0, le=0.5)] = 0.0
+
+
+class CourseJitter(LightJitter, Jitter):
+    """A course's `[random]`: every obstacle's default ranges, and the sun's."""
 
 
 class StartSpec(_Strict):
@@ -188,7 +193,8 @@ class CourseFile(_Strict):
     ] = 0.4
     budget_s: Annotated[float, Field(ge=lim.BUDGET_S[0], le=lim.BUDGET_S[1])] = 100.0
     bounds: tuple[Coord, Coord, Coord, Coord] = (-1.0, 6.0, -3.0, 3.0)
-    random: Jitter = Jitter()
+    random: CourseJitter = CourseJitter()
+    light: LightSpec = LightSpec()
     start: StartSpec = StartSpec()
     goal: GoalSpec
     obstacles: list[ObstacleSpec] = Field(default_factory=list, max_length=lim.MAX_OBSTACLES)
@@ -231,6 +237,7 @@ class Course:
     obstacles: tuple[PlacedObstacle, ...]
     examples: tuple[ExampleSpec, ...]
     seed: int | None
+    light: Light
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able metadata for the dashboard's map."""
@@ -246,6 +253,7 @@ class Course:
             "budget_s": self.budget_s,
             "bounds": list(self.bounds),
             "obstacles": [o.to_dict() for o in self.obstacles],
+            "light": self.light.to_dict(),
         }
 
 
@@ -347,6 +355,7 @@ def place(spec: CourseFile, rng: np.random.Generator | None, seed: int | None = 
         obstacles=tuple(placed),
         examples=tuple(spec.examples),
         seed=seed,
+        light=draw_light(spec.light, spec.random, rng),  # drawn last: earlier draws keep
     )
 
 

@@ -25,10 +25,11 @@ from robot_driver.sim.generator_challenges import (
     DESCRIPTIONS,
     hidden_goal,
 )
+from robot_driver.sim.generator_ground import LIGHT_JITTER, rugs, sun
 from robot_driver.sim.generator_layout import RANGES, Layout, boundary, rounded
 from robot_driver.sim.witness import CheckResult, Skills, check
 
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2  # 2: rugs, a sun per course and per trial; every drawn part collides
 SETTINGS = ("indoor", "outdoor")
 MAX_CANDIDATES = 12  # candidates tried per seed before giving up
 LAYOUT_SEED = 0  # the layout the witness is found for: an eval's first trial (seed 0)
@@ -72,6 +73,8 @@ def compose(
         goal = (lay.x, float(np.clip(lay.line + rng.uniform(-0.4, 0.4), -half + 0.5, half - 0.5)))
     far = goal[0] + 1.0
     boundary(lay, far)
+    rugs(lay, far)
+    light = sun(lay)
     half = lay.width / 2
     name = f"gen{GENERATOR_VERSION}-{setting}-{seed}"
     if challenges is not None:  # not the seed's own draw: a name of its own
@@ -84,7 +87,8 @@ def compose(
         "success_radius": 0.4,
         "budget_s": 100.0,
         "bounds": [-1.2, rounded(far + 0.3), rounded(-half - 0.3), rounded(half + 0.3)],
-        "random": dict(JITTER),
+        "random": {**JITTER, **LIGHT_JITTER},
+        "light": light,
         "origin": {
             "kind": "generated",
             "generator_version": GENERATOR_VERSION,

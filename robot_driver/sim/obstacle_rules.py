@@ -22,6 +22,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from robot_driver.sim import obstacle_shapes as shapes
+from robot_driver.sim import rug as rugs
 
 Size = tuple[float, float, float]
 Params = Mapping[str, Any]
@@ -156,6 +157,15 @@ def hill(size: Size, params: Params) -> None:
         raise RuleError("size.1", f"a hill's width must be over 0.02 m: {width:g}")
 
 
+def rug(size: Size, params: Params) -> None:
+    if size[2] > rugs.RUG_MAX_THICKNESS:
+        raise RuleError(
+            "size.2",
+            f"a rug is flat: its thickness size[2] {size[2]:g} must be at most "
+            f"{rugs.RUG_MAX_THICKNESS} m (under the robot's step, so it walks on it)",
+        )
+
+
 def fixed(count: int) -> Parts:
     """A kind that always adds `count` geoms (at most)."""
 
@@ -170,6 +180,11 @@ def bush_parts(size: Size, params: Params) -> int:
     nx = max(1, math.ceil(size[0] / shapes.BUSH_CELL))
     ny = max(1, math.ceil(size[1] / shapes.BUSH_CELL))
     return 1 + 2 * nx * ny + int(_value(params, "blobs"))
+
+
+def rug_parts(size: Size, params: Params) -> int:
+    """The slab and its pattern's marks."""
+    return rugs.rug_parts(size[0], size[1], str(params.get("pattern", "plain")))
 
 
 def bamboo_parts(size: Size, params: Params) -> int:

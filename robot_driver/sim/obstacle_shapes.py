@@ -38,13 +38,17 @@ STOOL_SEAT = 0.05  # seat thickness
 BUSH_CELL = 0.45  # one leafy blob (and one canopy blob) per cell this wide
 BENCH_SEAT = 0.04  # seat slat thickness
 HILL_CRUST = 0.1  # thickness of the ramps and the top
+#: Drawn-only markings (seams, grain, cut ends) sit in the surface they mark and stand out of it
+#: by this much at most: every other drawn part collides as drawn (the toy aside).
+MARK_HALF = 0.001
 
 
-def _shade(rgb: Vec, factor: float) -> list[float]:
+def shade(rgb: Vec, factor: float) -> list[float]:
+    """`rgb` lighter (factor > 1) or darker, as RGBA."""
     return [min(max(c * factor, 0.0), 1.0) for c in rgb] + [1.0]
 
 
-def _geom(
+def add_part(
     body: mujoco.MjsBody,
     kind: mujoco.mjtGeom,
     pos: Vec,
@@ -53,6 +57,7 @@ def _geom(
     group: int = GROUP_SOLID,
     quat: Vec | None = None,
 ) -> None:
+    """One part of an obstacle: solid, hull and wall parts collide; decoration does not."""
     geom = body.add_geom(type=kind, pos=list(pos), size=list(size))
     geom.rgba = list(rgb) if len(rgb) == 4 else [*rgb, 1.0]
     geom.group = group
@@ -78,30 +83,30 @@ def couch(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) ->
     rgb, arm, back = ob.colour, COUCH_ARM, COUCH_BACK
     base_top = gap + COUCH_FRAME  # frame + seat cushion bottom
     inner = width / 2 - arm
-    _geom(
+    add_part(
         body,
         BOX,
         (0, 0, (gap + base_top) / 2),
         (depth / 2, width / 2, (base_top - gap) / 2),
-        _shade(rgb, 0.8),
+        shade(rgb, 0.8),
     )
     for side in (-1, 1):  # two seat cushions
-        _geom(
+        add_part(
             body,
             BOX,
             (-back / 2, side * inner / 2, (base_top + seat_top) / 2),
             ((depth - back) / 2, inner / 2 - 0.01, (seat_top - base_top) / 2),
             rgb,
         )
-        _geom(
+        add_part(
             body,
             BOX,
             (0, side * (width / 2 - arm / 2), (gap + seat_top + 0.15) / 2),
             (depth / 2, arm / 2, (seat_top + 0.15 - gap) / 2),
-            _shade(rgb, 0.9),
+            shade(rgb, 0.9),
         )
         for fx in (-1, 1):  # feet
-            _geom(
+            add_part(
                 body,
                 CYL,
                 (fx * (depth / 2 - 0.05), side * (width / 2 - 0.05), gap / 2),
@@ -109,20 +114,20 @@ def couch(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) ->
                 (0.2, 0.17, 0.14),
             )
     back_bottom = 0.0 if ob.param("closed_back", False) else gap
-    _geom(
+    add_part(
         body,
         BOX,
         (depth / 2 - back / 2, 0, (back_bottom + height) / 2),
         (back / 2, width / 2, (height - back_bottom) / 2),
-        _shade(rgb, 0.92),
+        shade(rgb, 0.92),
     )
     for side in (-1, 1):  # back cushions
-        _geom(
+        add_part(
             body,
             BOX,
             (depth / 2 - back - 0.06, side * inner / 2, (seat_top + height - COUCH_BACK_TOP) / 2),
             (0.06, inner / 2 - 0.02, (height - COUCH_BACK_TOP - seat_top) / 2),
-            _shade(rgb, 1.05),
+            shade(rgb, 1.05),
         )
 
 
@@ -130,9 +135,9 @@ def cushion(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) 
     """A floor cushion: a soft-edged slab, too high to walk over, low enough to climb."""
     depth, width, height = ob.size
     r = height / 2
-    _geom(body, BOX, (0, 0, r), (depth / 2 - r, width / 2, r), ob.colour)
+    add_part(body, BOX, (0, 0, r), (depth / 2 - r, width / 2, r), ob.colour)
     for fx in (-1, 1):
-        _geom(
+        add_part(
             body,
             CAPSULE,
             (fx * (depth / 2 - r), 0, r),
@@ -140,12 +145,12 @@ def cushion(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) 
             ob.colour,
             quat=_horizontal_y(),
         )
-    _geom(
+    add_part(
         body,
         BOX,
-        (0, 0, height),
-        (0.01, width / 2 - 0.04, 0.004),
-        _shade(ob.colour, 0.8),
+        (0, 0, height - MARK_HALF),
+        (0.01, width / 2 - 0.04, 2 * MARK_HALF),
+        shade(ob.colour, 0.8),
         group=GROUP_DECOR,
     )
 
@@ -154,33 +159,38 @@ def stool(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) ->
     """A four-legged stool: a round seat on splayed legs with a footrest ring."""
     diameter, _, height = ob.size
     r = diameter / 2
-    _geom(body, CYL, (0, 0, height - STOOL_SEAT / 2), (r, STOOL_SEAT / 2), ob.colour)
+    add_part(body, CYL, (0, 0, height - STOOL_SEAT / 2), (r, STOOL_SEAT / 2), ob.colour)
     for k in range(4):
         a = math.pi / 4 + k * math.pi / 2
-        _geom(
+        add_part(
             body,
             CYL,
             (0.8 * r * math.cos(a), 0.8 * r * math.sin(a), (height - STOOL_SEAT) / 2),
             (0.02, (height - STOOL_SEAT) / 2),
-            _shade(ob.colour, 0.7),
+            shade(ob.colour, 0.7),
         )
+    # the footrest ring: a bar from leg to leg on each side (tangent at angle a), solid
+    leg_r = 0.8 * r
     for k in range(4):
         a = k * math.pi / 2
-        _geom(
+        add_part(
             body,
             BOX,
-            (0.56 * r * math.cos(a), 0.56 * r * math.sin(a), height * 0.35),
-            (0.012, 0.57 * r, 0.01),
-            _shade(ob.colour, 0.7),
-            group=GROUP_DECOR,
-            quat=[math.cos(a / 2 + math.pi / 4), 0, 0, math.sin(a / 2 + math.pi / 4)],
+            (
+                leg_r * math.cos(math.pi / 4) * math.cos(a),
+                leg_r * math.cos(math.pi / 4) * math.sin(a),
+                height * 0.35,
+            ),
+            (0.012, leg_r * math.sin(math.pi / 4), 0.01),
+            shade(ob.colour, 0.7),
+            quat=[math.cos(a / 2), 0, 0, math.sin(a / 2)],
         )
 
 
 def bush(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -> None:
     """A clump of leafy blobs over an invisible hull that blocks the robot."""
     depth, width, height = ob.size
-    _geom(
+    add_part(
         body,
         BOX,
         (0, 0, height / 2),
@@ -206,37 +216,34 @@ def bush(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -> 
         z = height - rz * rng.uniform(0.9, 1.1) if top else rz * rng.uniform(0.85, 1.0)
         jx, jy = rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05)
         tint = rng.uniform(0.8, 1.15)
-        _geom(
-            body,
-            ELLIPSOID,
-            (x + jx, y + jy, max(z, rz * 0.8)),
-            (rx, ry, rz),
-            _shade(ob.colour, tint),
-            group=GROUP_DECOR,
-        )
+        centre = (x + jx, y + jy, min(max(z, rz), height - rz))  # on the ground, under the top
+        _leaves(body, ob, centre, (rx, ry, rz), shade(ob.colour, tint))
     for x, y, _ in cells[: nx * ny]:  # the upper canopy
         rz = height * 0.3
-        _geom(
-            body,
-            ELLIPSOID,
-            (x, y, height - rz),
-            (rx * 0.85, ry * 0.85, rz),
-            _shade(ob.colour, rng.uniform(0.9, 1.2)),
-            group=GROUP_DECOR,
-        )
+        tone = shade(ob.colour, rng.uniform(0.9, 1.2))
+        _leaves(body, ob, (x, y, height - rz), (rx * 0.85, ry * 0.85, rz), tone)
+
+
+def _leaves(body: mujoco.MjsBody, ob: PlacedObstacle, centre: Vec, radii: Vec, rgb: Vec) -> None:
+    """One leafy blob, moved (or shrunk) inside the bush's hull: the leaves the camera sees are
+    where the robot meets the bush, never outside it."""
+    half = (ob.size[0] / 2, ob.size[1] / 2)
+    inside = [min(r, h) for r, h in zip(radii[:2], half, strict=True)]
+    xy = [min(max(c, -(h - r)), h - r) for c, r, h in zip(centre[:2], inside, half, strict=True)]
+    add_part(body, ELLIPSOID, (*xy, centre[2]), (*inside, radii[2]), rgb, group=GROUP_DECOR)
 
 
 def log(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -> None:
     """A fallen log lying across the path (along local y), bark-brown with pale cut ends."""
     diameter, length, _ = ob.size
     r = diameter / 2
-    _geom(body, CYL, (0, 0, r), (r, length / 2), ob.colour, quat=_horizontal_y())
+    add_part(body, CYL, (0, 0, r), (r, length / 2), ob.colour, quat=_horizontal_y())
     for side in (-1, 1):
-        _geom(
+        add_part(
             body,
             CYL,
-            (0, side * (length / 2 + 0.003), r),
-            (r * 0.9, 0.004),
+            (0, side * (length / 2 - MARK_HALF), r),
+            (r * 0.9, 2 * MARK_HALF),
             (0.62, 0.52, 0.38),
             group=GROUP_DECOR,
             quat=_horizontal_y(),
@@ -253,17 +260,16 @@ def bamboo(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -
             x = (i + 0.5) * depth / nx - depth / 2 + rng.uniform(-0.03, 0.03)
             y = (j + 0.5) * width / ny - width / 2 + rng.uniform(-0.03, 0.03)
             h = height * rng.uniform(0.75, 1.0)
-            _geom(
-                body, CYL, (x, y, h / 2), (0.025, h / 2), _shade(ob.colour, rng.uniform(0.85, 1.1))
+            add_part(
+                body, CYL, (x, y, h / 2), (0.025, h / 2), shade(ob.colour, rng.uniform(0.85, 1.1))
             )
             if rng.uniform() < 0.5:
-                _geom(
+                add_part(
                     body,
                     ELLIPSOID,
                     (x, y, h * rng.uniform(0.6, 0.95)),
                     (0.18, 0.12, 0.06),
                     (0.3, 0.5, 0.22),
-                    group=GROUP_DECOR,
                 )
 
 
@@ -273,9 +279,11 @@ def bench(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) ->
     gap, seat = ob.param("gap", DEFAULTS["gap"]), BENCH_SEAT
     for k in range(3):
         x = -depth / 2 + (k + 0.5) * depth / 3
-        _geom(body, BOX, (x, 0, gap + seat / 2), (depth / 6 - 0.01, width / 2, seat / 2), ob.colour)
+        add_part(
+            body, BOX, (x, 0, gap + seat / 2), (depth / 6 - 0.01, width / 2, seat / 2), ob.colour
+        )
     for side in (-1, 1):
-        _geom(
+        add_part(
             body,
             BOX,
             (0, side * (width / 2 - 0.04), gap / 2),
@@ -283,7 +291,7 @@ def bench(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) ->
             (0.22, 0.23, 0.22),
         )
     if height > gap + 0.2:
-        _geom(
+        add_part(
             body,
             BOX,
             (depth / 2 - 0.02, 0, (gap + height) / 2 + 0.1),
@@ -291,7 +299,7 @@ def bench(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) ->
             ob.colour,
         )
         for side in (-1, 1):
-            _geom(
+            add_part(
                 body,
                 BOX,
                 (depth / 2 - 0.02, side * (width / 2 - 0.04), (gap + height) / 2),
@@ -304,15 +312,15 @@ def slab(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -> 
     """A box: curbs, wooden planks and walls differ by size and colour."""
     depth, width, height = ob.size
     group = GROUP_WALL if ob.kind == "wall" else GROUP_SOLID
-    _geom(body, BOX, (0, 0, height / 2), (depth / 2, width / 2, height / 2), ob.colour, group)
+    add_part(body, BOX, (0, 0, height / 2), (depth / 2, width / 2, height / 2), ob.colour, group)
     if ob.kind == "plank":
         for k in (-1, 1):
-            _geom(
+            add_part(
                 body,
                 BOX,
-                (0, k * width / 4, height + 0.001),
-                (depth / 2 - 0.01, 0.004, 0.001),
-                _shade(ob.colour, 0.75),
+                (0, k * width / 4, height - MARK_HALF),
+                (depth / 2 - 0.01, 0.004, 2 * MARK_HALF),
+                shade(ob.colour, 0.75),
                 group=GROUP_DECOR,
             )
 
@@ -325,28 +333,28 @@ def hill(body: mujoco.MjsBody, ob: PlacedObstacle, rng: np.random.Generator) -> 
     slope = math.atan2(height, ramp)
     run = math.hypot(ramp, height)
     thick = HILL_CRUST
-    _geom(body, BOX, (0, 0, height - thick / 2), (top / 2, width / 2, thick / 2), ob.colour)
+    add_part(body, BOX, (0, 0, height - thick / 2), (top / 2, width / 2, thick / 2), ob.colour)
     for side in (-1, 1):
         angle = side * slope  # rotation about y: the up ramp rises towards +x
         q = [math.cos(angle / 2), 0.0, math.sin(angle / 2), 0.0]
         cx = side * (top / 2 + ramp / 2) - side * math.sin(slope) * thick / 2
         cz = height / 2 - math.cos(slope) * thick / 2
-        _geom(
-            body, BOX, (cx, 0, cz), (run / 2, width / 2, thick / 2), _shade(ob.colour, 0.95), quat=q
+        add_part(
+            body, BOX, (cx, 0, cz), (run / 2, width / 2, thick / 2), shade(ob.colour, 0.95), quat=q
         )
-    _geom(
+    add_part(
         body,
         BOX,
         (0, 0, (height - thick) / 2),
         (top / 2, width / 2 - 0.01, (height - thick) / 2),
-        _shade(ob.colour, 0.85),
+        shade(ob.colour, 0.85),
     )
 
 
 def toy(body: mujoco.MjsBody, length: float = 0.24) -> None:
     """The red chew toy (the goal): a bone, visual only so the robot can stand on it."""
     r = 0.028
-    _geom(
+    add_part(
         body,
         CAPSULE,
         (0, 0, r),
@@ -357,7 +365,7 @@ def toy(body: mujoco.MjsBody, length: float = 0.24) -> None:
     )
     for side in (-1, 1):
         for dx in (-1, 1):
-            _geom(
+            add_part(
                 body,
                 SPHERE,
                 (dx * r * 0.9, side * (length / 2 - r), 1.3 * r),

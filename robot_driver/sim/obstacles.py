@@ -18,8 +18,10 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from robot_driver.sim import obstacle_rules as rules
 from robot_driver.sim import obstacle_shapes as shapes
+from robot_driver.sim.course_limits import Unit
 from robot_driver.sim.obstacle_shapes import toy as toy  # the world builder adds the goal with it
 from robot_driver.sim.placed import PlacedObstacle
+from robot_driver.sim.rug import PATTERNS, rug
 
 Builder = Callable[[mujoco.MjsBody, PlacedObstacle, np.random.Generator], None]
 MAX_SIZE_M = 20.0  # every length of an obstacle: size components and kind fields
@@ -39,6 +41,8 @@ class KindFields(BaseModel):
     spacing: Annotated[float, Field(ge=SPACING_M[0], le=SPACING_M[1])] | None = None  # stems
     blobs: Annotated[int, Field(ge=1, le=60)] | None = None  # leafy blobs on top of a bush
     top_length: Length | None = None  # a hill's flat top
+    pattern: Literal[PATTERNS] | None = None  # type: ignore[valid-type]  # a rug's
+    colour2: tuple[Unit, Unit, Unit] | None = None  # a rug's pattern colour
 
     def given(self) -> dict[str, Any]:
         """The kind fields this obstacle sets (what its builder reads with `param`)."""
@@ -80,6 +84,7 @@ KINDS: dict[str, ObstacleKind] = {
     "hill": ObstacleKind(
         shapes.hill, (0.46, 0.38, 0.29), rules.fixed(4), ("top_length",), rules.hill, sloped=True
     ),
+    "rug": ObstacleKind(rug, (0.5, 0.42, 0.36), rules.rug_parts, ("pattern", "colour2"), rules.rug),
 }
 
 if TYPE_CHECKING:

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from robot_driver.sim.course import Course
+from robot_driver.sim.light import add_sun
 from robot_driver.sim.obstacles import add_obstacle, toy
 from robot_driver.sim.robot_model import GROUP_DECOR, GROUP_ROBOT_VISUAL, add_robot
 
@@ -89,14 +90,7 @@ def _arena(spec: mujoco.MjSpec, course: Course) -> None:
     )
     floor.material = "floor"
     floor.group = 0
-    sun = spec.worldbody.add_light(name="sun", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
-    sun.dir = list(np.array([0.4, 0.3, -1.0]) / np.linalg.norm([0.4, 0.3, -1.0]))
-    sun.pos = [0, 0, 6]
-    sun.diffuse = [0.75, 0.75, 0.72]
-    sun.specular = [0.1, 0.1, 0.1]
-    sun.castshadow = True
-    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    spec.visual.headlight.diffuse = [0.25, 0.25, 0.25]
+    add_sun(spec, course.light)
 
 
 def _overhead_camera(spec: mujoco.MjSpec, course: Course) -> None:

@@ -15,11 +15,12 @@ from pathlib import Path
 ROOT = Path(__file__).parents[2]
 REFERENCE = ROOT / "docs" / "results" / "reference" / "results.json"
 VLMPC = str(Path(sys.executable).with_name("vlmpc"))
-# Trials that MuJoCo 4.2.0 (unpinned, the cause of issue 25) runs differently: 4 of the 100
-# differ there, these two among them, so this test fails on that setup.
+# Trials that MuJoCo 4.2.0 (unpinned, the cause of issue 25) does not reproduce, so this test
+# fails on that setup: indoor-1 offline #1 runs differently there, and the generator makes
+# another gen2-outdoor-1004 file (verify refuses its sha256).
 CHOSEN = {
     ("indoor-1", "offline", 1),
-    ("gen1-outdoor-1013", "offline", 0),
+    ("gen2-outdoor-1004", "offline", 0),
     ("outdoor-2", "random", 0),
 }
 
@@ -46,4 +47,4 @@ def test_the_reference_results_verify_here(tmp_path: Path) -> None:
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
     body = json.loads(run.stdout.strip().splitlines()[-1])
     assert body["ok"] and body["totals"]["matched"] == len(CHOSEN)
-    assert (data / "courses" / "gen1-outdoor-1013.toml").is_file()  # generated here, same hash
+    assert (data / "courses" / "gen2-outdoor-1004.toml").is_file()  # generated here, same hash

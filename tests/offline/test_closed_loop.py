@@ -14,13 +14,18 @@ from pathlib import Path
 
 import pytest
 
+from robot_driver.sim.generator import GENERATOR_VERSION
 from tests.offline.closed_loop import BUDGET_S, COURSES, Episode, run_all, summary
 
 SEEDS = list(range(5))
 GENERATED_DIR = Path(__file__).resolve().parents[1] / "sim" / "data" / "generated"
 #: generator tuning seeds 0-9 (both settings), one episode each with episode seed 0
 GENERATED = sorted(
-    (p for p in GENERATED_DIR.glob("gen1-*.toml") if int(p.stem.rsplit("-", 1)[1]) < 10),
+    (
+        p
+        for p in GENERATED_DIR.glob(f"gen{GENERATOR_VERSION}-*.toml")
+        if int(p.stem.rsplit("-", 1)[1]) < 10
+    ),
     key=lambda p: int(p.stem.rsplit("-", 1)[1]),
 )
 #: paper Table 1, VLM-PC (5 real trials): success rate, median seconds
