@@ -57,6 +57,13 @@ class ServerSettings(BaseModel):
         ge=1024,
         description="Larger episode exports (GET /api/episodes/{id}/export) are refused with 413.",
     )
+    foxglove_port: int | None = Field(
+        default=None,
+        ge=0,
+        le=65535,
+        description="Port of the live Foxglove WebSocket view beside the service, on the same "
+        "host (0: any free port); None: off.",
+    )
 
 
 class RunnerSettings(BaseModel):
@@ -256,6 +263,19 @@ class CourseSettings(BaseModel):
     )
 
 
+class McpSettings(BaseModel):
+    """`vlmpc mcp` (stdio): the running service it drives over REST."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    url: str = Field(default="http://127.0.0.1:8000", description="The vlmpc service's base URL.")
+    token: SecretStr | None = Field(
+        default=None,
+        description="The service's API token; default: VLMPC_TOKEN, else DATA_DIR/token.",
+    )
+    timeout_s: float = Field(default=30.0, gt=0, le=600, description="Per REST call.")
+
+
 class Settings(BaseSettings):
     """All settings of the service."""
 
@@ -290,6 +310,7 @@ class Settings(BaseSettings):
     camera: CameraSettings = CameraSettings()
     health: HealthSettings = HealthSettings()
     courses: CourseSettings = CourseSettings()
+    mcp: McpSettings = McpSettings()
 
     @classmethod
     def settings_customise_sources(

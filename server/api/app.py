@@ -37,6 +37,7 @@ from server.db.engine import is_sqlite, make_engine, make_sessionmaker
 from server.db.frames import FrameStore
 from server.db.migrate import ensure_schema
 from server.events import EventBus
+from server.mcp.http import McpMount
 from server.memory import HeapTrimmer
 from server.metrics import Metrics
 from server.planners import PlannerRegistry, default_planners
@@ -113,7 +114,10 @@ def create_app(
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        async with open_services(settings, backends, planners) as services:
+        async with (
+            open_services(settings, backends, planners) as services,
+            mcp.running(services.token),
+        ):
             app.state.services = services
             yield
 
@@ -137,6 +141,7 @@ def create_app(
     app.include_router(meta.router)
     app.include_router(robots.router)
     app.include_router(ws.router)
+    mcp = McpMount(app, settings)  # /mcp: the MCP tools, the API token as bearer
     app.include_router(static.router)
     static.mount(app, settings.server.web_dir)
     return app

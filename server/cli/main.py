@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from planner.skills import PRESETS, SkillTableError, load_skill_table
-from server.cli import config, db, go1, plan, run, serve, sim
+from server.cli import config, db, go1, mcp, plan, run, serve, sim
 from server.cli import eval as evaluation
 from vlmpc_types import Magnitude, Skill
 
@@ -20,6 +20,7 @@ app.add_typer(skills_app, name="skills")
 app.command("plan")(plan.plan)
 app.command("serve")(serve.serve)
 app.command("run")(run.run)
+app.command("mcp")(mcp.mcp)
 app.add_typer(db.db_app, name="db")
 app.add_typer(config.config_app, name="config")
 app.add_typer(go1.go1_app, name="go1")

@@ -1,0 +1,1 @@
+"""MCP for agents: one set of tools over stdio (`vlmpc mcp`) and streamable HTTP (`/mcp`)."""
