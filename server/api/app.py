@@ -37,6 +37,7 @@ from server.db.engine import is_sqlite, make_engine, make_sessionmaker
 from server.db.frames import FrameStore
 from server.db.migrate import ensure_schema
 from server.events import EventBus
+from server.foxglove.live import foxglove_view
 from server.mcp.http import McpMount
 from server.memory import HeapTrimmer
 from server.metrics import Metrics
@@ -117,8 +118,10 @@ def create_app(
         async with (
             open_services(settings, backends, planners) as services,
             mcp.running(services.token),
+            foxglove_view(services) as view,  # off unless server.foxglove_port is set
         ):
             app.state.services = services
+            app.state.foxglove = view
             yield
 
     app = FastAPI(title="vlmpc", version="0.1.0", description=DESCRIPTION, lifespan=lifespan)

@@ -16,14 +16,19 @@ from server.settings import Settings
 
 
 def settings_with(
-    *, host: str | None = None, port: int | None = None, data_dir: Path | None = None
+    *,
+    host: str | None = None,
+    port: int | None = None,
+    data_dir: Path | None = None,
+    foxglove_port: int | None = None,
 ) -> Settings:
     """The configured settings with the command-line overrides on top."""
     base = load_settings()
     overrides: dict[str, Any] = {}
     if data_dir is not None:
         overrides["data_dir"] = data_dir
-    server = {k: v for k, v in (("host", host), ("port", port)) if v is not None}
+    given = (("host", host), ("port", port), ("foxglove_port", foxglove_port))
+    server = {k: v for k, v in given if v is not None}
     updated = base.model_copy(update=overrides)
     if server:
         updated = updated.model_copy(update={"server": base.server.model_copy(update=server)})
@@ -34,15 +39,18 @@ def serve(
     host: str = typer.Option(None, help="Bind address (default 127.0.0.1)."),
     port: int = typer.Option(None, help="Port (default 8000)."),
     data_dir: Path = typer.Option(None, "--data-dir", help="Database, frames and token."),
+    foxglove_port: int = typer.Option(
+        None, "--foxglove-port", help="Also serve a live Foxglove view on this port (off).", min=0
+    ),
 ) -> None:
-    """Run the service: REST + WebSocket API and the dashboard."""
+    """Run the service: REST + WebSocket API, the dashboard and the MCP tools at /mcp."""
     import uvicorn
 
     from server.api.app import create_app
     from server.api.ws import UVICORN_WS_OPTIONS
     from server.logs import configure
 
-    settings = settings_with(host=host, port=port, data_dir=data_dir)
+    settings = settings_with(host=host, port=port, data_dir=data_dir, foxglove_port=foxglove_port)
     settings.data_dir.mkdir(parents=True, exist_ok=True)
     token, notice = token_notice(settings)
     configure(settings.log_level, settings.log_format, secrets=secrets_of(settings, token))
@@ -51,6 +59,8 @@ def serve(
     url = f"http://{shown_host}:{settings.server.port}/"
     typer.echo(f"vlmpc dashboard: {url}   API docs: {url}docs")
     typer.echo(notice)
+    if settings.server.foxglove_port:
+        typer.echo(f"Foxglove live view: ws://{shown_host}:{settings.server.foxglove_port}")
     config = uvicorn.Config(
         create_app(settings),
         host=settings.server.host,

@@ -1,12 +1,17 @@
 """An MCAP file (`.mcap`) of one episode with channels Foxglove understands.
 
-JSON-encoded messages with JSON schemas (bytes as base64, as Foxglove's JSON profile asks):
+The topics and schemas are the live view's (`server.foxglove.schemas`, one layout for both),
+JSON-encoded with JSON schemas (bytes as base64, as Foxglove's JSON profile asks):
 - `/head/image` `foxglove.CompressedImage` — the JPEG the planner saw at each step;
 - `/head/depth` `foxglove.RawImage` (16UC1, millimetres) when depth was kept;
 - `/head/calibration` `foxglove.CameraCalibration` when intrinsics were logged;
 - `/robot/pose` `foxglove.PoseInFrame` — the pose before and after each step, frame `world`;
+- `/tf` `foxglove.FrameTransforms` — world → base (that pose) and base → head (the camera);
+- `/scene` `foxglove.SceneUpdate` — the course as placed for the episode's seed (sim);
+- `/log` `foxglove.Log` — each decision with its reasoning, the episode's start and end;
 - `/decision` `vlmpc.Decision` — skill, magnitude, progress, reasoning, plan, usage, latency;
-- `/events` `vlmpc.Event` — episode started, skill started/finished, episode ended.
+- `/events` `vlmpc.Event` — episode started, skill started/finished, episode ended;
+- `/budget` `vlmpc.Budget` — skill seconds against the budget and the tokens, after each step.
 Log time is when the thing happened (step start for what the planner saw and decided, step end
 for a skill's outcome); messages are written in log-time order.
 """
@@ -15,7 +20,6 @@ from __future__ import annotations
 
 import base64
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -23,187 +27,48 @@ from mcap.writer import Writer
 
 from server.db.frames import depth_z16
 from server.eval.exports.episode import LoggedEpisode, wall_ns
+from server.foxglove import messages as fox
+from server.foxglove.course import placed_course
+from server.foxglove.schemas import LIVE_ONLY, SCHEMAS, TOPICS
 
-_TIME = {
-    "type": "object",
-    "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}},
-}
-_B64 = {"type": "string", "contentEncoding": "base64"}
-_VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
-_QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}
-SCHEMAS: dict[str, dict[str, Any]] = {
-    "foxglove.CompressedImage": {
-        "type": "object",
-        "properties": {
-            "timestamp": _TIME,
-            "frame_id": {"type": "string"},
-            "data": _B64,
-            "format": {"type": "string"},
-        },
-    },
-    "foxglove.RawImage": {
-        "type": "object",
-        "properties": {
-            "timestamp": _TIME,
-            "frame_id": {"type": "string"},
-            "width": {"type": "integer"},
-            "height": {"type": "integer"},
-            "encoding": {"type": "string"},
-            "step": {"type": "integer"},
-            "data": _B64,
-        },
-    },
-    "foxglove.CameraCalibration": {
-        "type": "object",
-        "properties": {
-            "timestamp": _TIME,
-            "frame_id": {"type": "string"},
-            "width": {"type": "integer"},
-            "height": {"type": "integer"},
-            "distortion_model": {"type": "string"},
-            "D": {"type": "array", "items": {"type": "number"}},
-            "K": {"type": "array", "items": {"type": "number"}},
-            "R": {"type": "array", "items": {"type": "number"}},
-            "P": {"type": "array", "items": {"type": "number"}},
-        },
-    },
-    "foxglove.PoseInFrame": {
-        "type": "object",
-        "properties": {
-            "timestamp": _TIME,
-            "frame_id": {"type": "string"},
-            "pose": {
-                "type": "object",
-                "properties": {"position": _VEC3, "orientation": _QUAT},
-            },
-        },
-    },
-    "vlmpc.Decision": {
-        "type": "object",
-        "properties": {
-            "step": {"type": "integer"},
-            "skill": {"type": ["string", "null"]},
-            "magnitude": {"type": ["string", "null"]},
-            "progress": {"type": ["boolean", "null"]},
-            "source": {"type": "string"},
-            "reasoning": {"type": "string"},
-            "plan": {"type": "array"},
-            "error": {"type": ["string", "null"]},
-            "usage": {"type": "object"},
-            "decide_seconds": {"type": "number"},
-        },
-    },
-    "vlmpc.Event": {
-        "type": "object",
-        "properties": {
-            "type": {"type": "string"},
-            "episode_id": {"type": "string"},
-            "step": {"type": ["integer", "null"]},
-            "detail": {"type": "object"},
-        },
-    },
-}
-TOPICS = {
-    "/head/image": "foxglove.CompressedImage",
-    "/head/depth": "foxglove.RawImage",
-    "/head/calibration": "foxglove.CameraCalibration",
-    "/robot/pose": "foxglove.PoseInFrame",
-    "/decision": "vlmpc.Decision",
-    "/events": "vlmpc.Event",
-}
 Message = tuple[int, str, dict[str, Any]]  # log time (ns), topic, message
 
 
-def _stamp(ns: int) -> dict[str, int]:
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-
-
-def _pose(ns: int, pose: dict[str, Any]) -> dict[str, Any]:
-    half = pose["yaw"] / 2
-    return {
-        "timestamp": _stamp(ns),
-        "frame_id": "world",
-        "pose": {
-            "position": {"x": pose["x"], "y": pose["y"], "z": pose.get("z", 0.0)},
-            "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)},
-        },
-    }
-
-
-def _event(kind: str, episode_id: str, step: int | None, **detail: Any) -> dict[str, Any]:
-    return {"type": kind, "episode_id": episode_id, "step": step, "detail": detail}
-
-
-def messages(logged: LoggedEpisode) -> list[Message]:
-    """Every message of the episode with its log time, in time order."""
+def messages(logged: LoggedEpisode, course: dict[str, Any] | None = None) -> list[Message]:
+    """Every message of the episode with its log time, in time order; `course` is the placed
+    course for `/scene` (none without it)."""
     episode, out = logged.episode, []
-    begin = episode.started_at or episode.created_at
-    out.append(
-        (
-            wall_ns(begin),
-            "/events",
-            _event(
-                "episode_started", episode.id, None, course=episode.course, method=episode.method
-            ),
-        )
+    begin = wall_ns(episode.started_at or episode.created_at)
+    started = fox.event(
+        "episode_started", episode.id, None, course=episode.course, method=episode.method
     )
+    out.append((begin, "/events", started))
+    title = f"episode {episode.id} started: {episode.course or episode.backend}, {episode.method}"
+    out.append((begin, "/log", fox.log(begin, fox.LOG_INFO, title, "episode")))
+    if course is not None:
+        out.append((begin, "/scene", fox.scene(begin, course)))
+    tokens = (0, 0)
     for step in logged.steps:
         row, t0, t1 = step.row, step.started_ns, step.ended_ns
         if step.jpeg is not None:
-            image = {
-                "timestamp": _stamp(t0),
-                "frame_id": "head",
-                "data": base64.b64encode(step.jpeg).decode("ascii"),
-                "format": "jpeg",
-            }
-            out.append((t0, "/head/image", image))
+            out.append((t0, "/head/image", fox.image(t0, step.jpeg)))
         if step.depth is not None:
-            z16 = depth_z16(step.depth).astype("<u2")
-            height, width = z16.shape
-            depth = {
-                "timestamp": _stamp(t0),
-                "frame_id": "head",
-                "width": width,
-                "height": height,
-                "encoding": "16UC1",
-                "step": width * 2,
-                "data": base64.b64encode(z16.tobytes()).decode("ascii"),
-            }
-            out.append((t0, "/head/depth", depth))
+            out.append((t0, "/head/depth", _depth(t0, step.depth)))
         if (k := row.intrinsics) is not None:
-            calibration = {
-                "timestamp": _stamp(t0),
-                "frame_id": "head",
-                "width": k["width"],
-                "height": k["height_px"],
-                "distortion_model": "plumb_bob",
-                "D": [0.0] * 5,
-                "K": [k["fx"], 0.0, k["cx"], 0.0, k["fy"], k["cy"], 0.0, 0.0, 1.0],
-                "R": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-                "P": [k["fx"], 0.0, k["cx"], 0.0, 0.0, k["fy"], k["cy"], 0.0, 0.0, 0.0, 1.0, 0.0],
-            }
-            out.append((t0, "/head/calibration", calibration))
+            out.append((t0, "/head/calibration", _calibration(t0, k)))
         if row.pose_before is not None:
-            out.append((t0, "/robot/pose", _pose(t0, row.pose_before)))
-        decision = {
-            "step": row.index,
-            "skill": row.skill,
-            "magnitude": row.magnitude,
-            "progress": row.progress,
-            "source": row.source,
-            "reasoning": row.reasoning,
-            "plan": row.plan or [],
-            "error": row.error,
-            "usage": row.usage or {},
-            "decide_seconds": row.decide_seconds,
-        }
-        out.append((t0, "/decision", decision))
+            out.append((t0, "/robot/pose", fox.pose_in_frame(t0, row.pose_before)))
+            out.append((t0, "/tf", fox.transforms(t0, row.pose_before)))
+        fields = _fields(row)
+        out.append((t0, "/decision", fox.decision(episode.id, row.index, fields)))
+        level = fox.LOG_WARNING if row.error else fox.LOG_INFO
+        out.append((t0, "/log", fox.log(t0, level, fox.decision_line(fields), "decision")))
         if row.skill is not None:
-            started = _event(
+            skill = fox.event(
                 "skill_started", episode.id, row.index, skill=row.skill, magnitude=row.magnitude
             )
-            out.append((t0, "/events", started))
-            finished = _event(
+            out.append((t0, "/events", skill))
+            finished = fox.event(
                 "skill_finished",
                 episode.id,
                 row.index,
@@ -214,9 +79,20 @@ def messages(logged: LoggedEpisode) -> list[Message]:
             )
             out.append((t1, "/events", finished))
         if row.pose_after is not None:
-            out.append((t1, "/robot/pose", _pose(t1, row.pose_after)))
+            out.append((t1, "/robot/pose", fox.pose_in_frame(t1, row.pose_after)))
+            out.append((t1, "/tf", fox.transforms(t1, row.pose_after)))
+        usage = row.usage or {}
+        tokens = (
+            tokens[0] + int(usage.get("prompt_tokens") or 0),
+            tokens[1] + int(usage.get("completion_tokens") or 0),
+        )
+        spent = fox.budget(
+            episode.id, row.index + 1, step.skill_time_after, episode.budget_s, tokens
+        )
+        out.append((t1, "/budget", spent))
     if episode.ended_at is not None:
-        ended = _event(
+        end = wall_ns(episode.ended_at)
+        ended = fox.event(
             "episode_ended",
             episode.id,
             None,
@@ -224,12 +100,59 @@ def messages(logged: LoggedEpisode) -> list[Message]:
             success=episode.success,
             reason=episode.end_reason,
         )
-        out.append((wall_ns(episode.ended_at), "/events", ended))
+        out.append((end, "/events", ended))
+        line = f"episode {episode.id} {episode.state}: {episode.end_reason or ''}".rstrip(": ")
+        out.append((end, "/log", fox.log(end, fox.LOG_INFO, line, "episode")))
     out.sort(key=lambda message: message[0])  # stable: same-time messages keep their order
     return out
 
 
+def _fields(row: Any) -> dict[str, Any]:
+    return {
+        "step": row.index,
+        "skill": row.skill,
+        "magnitude": row.magnitude,
+        "progress": row.progress,
+        "source": row.source,
+        "reasoning": row.reasoning,
+        "plan": row.plan or [],
+        "error": row.error,
+        "usage": row.usage or {},
+        "decide_seconds": row.decide_seconds,
+    }
+
+
+def _depth(ns: int, depth: Any) -> dict[str, Any]:
+    z16 = depth_z16(depth).astype("<u2")
+    height, width = z16.shape
+    return {
+        "timestamp": fox.stamp(ns),
+        "frame_id": fox.HEAD,
+        "width": width,
+        "height": height,
+        "encoding": "16UC1",
+        "step": width * 2,
+        "data": base64.b64encode(z16.tobytes()).decode("ascii"),
+    }
+
+
+def _calibration(ns: int, k: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "timestamp": fox.stamp(ns),
+        "frame_id": fox.HEAD,
+        "width": k["width"],
+        "height": k["height_px"],
+        "distortion_model": "plumb_bob",
+        "D": [0.0] * 5,
+        "K": [k["fx"], 0.0, k["cx"], 0.0, k["fy"], k["cy"], 0.0, 0.0, 1.0],
+        "R": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        "P": [k["fx"], 0.0, k["cx"], 0.0, 0.0, k["fy"], k["cy"], 0.0, 0.0, 0.0, 1.0, 0.0],
+    }
+
+
 def write_mcap(logged: LoggedEpisode, output: Path) -> Path:
+    episode = logged.episode
+    course = placed_course(episode.course, episode.seed) if episode.backend == "sim" else None
     with output.open("wb") as stream:
         writer = Writer(stream)
         writer.start(profile="", library="vlmpc")
@@ -240,9 +163,10 @@ def write_mcap(logged: LoggedEpisode, output: Path) -> Path:
         channels = {
             topic: writer.register_channel(topic, "json", schema_ids[schema])
             for topic, schema in TOPICS.items()
+            if topic not in LIVE_ONLY
         }
         sequence: dict[str, int] = {}
-        for log_time, topic, message in messages(logged):
+        for log_time, topic, message in messages(logged, course):
             sequence[topic] = sequence.get(topic, -1) + 1
             writer.add_message(
                 channels[topic],
