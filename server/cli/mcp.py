@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+
 import typer
 
 from server.cli.config import load_settings
@@ -25,6 +27,8 @@ def mcp(
         settings = settings.model_copy(update={"mcp": settings.mcp.model_copy(update={"url": url})})
     token = client_token(settings)
     configure(settings.log_level, settings.log_format, secrets=[token] if token else [])
+    if settings.log_level not in ("debug", "trace"):  # one line per REST call: debug only
+        logging.getLogger("httpx").setLevel(logging.WARNING)
     if token is None:
         typer.echo(
             "warning: no API token (VLMPC_MCP__TOKEN, VLMPC_TOKEN or DATA_DIR/token): "

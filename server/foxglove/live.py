@@ -156,8 +156,9 @@ class FoxgloveView:
             state.announced = True
             self._spawn(self._announce(episode_id, ns), f"foxglove-scene-{episode_id}")
         if isinstance(event, FrameEvent):
-            jpeg = event.jpeg
-            self._send("/head/image", lambda: fox.image(ns, jpeg), ns)
+            channel = self.channels["/head/image"]
+            if channel.has_sinks():
+                channel.log(fox.image_json(ns, event.jpeg), log_time=ns)
             if event.pose is not None:
                 self._pose(ns, event.pose)
         elif isinstance(event, PoseEvent):

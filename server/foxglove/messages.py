@@ -93,6 +93,20 @@ def image(ns: int, jpeg: bytes) -> dict[str, Any]:
     }
 
 
+def image_json(ns: int, jpeg: bytes) -> bytes:
+    """`image()` already serialised: the same JSON, without `json.dumps` scanning ~100 kB of
+    base64 for characters to escape (there are none), which cost the live view 0.5 ms a frame."""
+    seconds = ns // 1_000_000_000
+    return b"".join(
+        (
+            b'{"timestamp": {"sec": %d, "nsec": %d}, "frame_id": "%s", "data": "'
+            % (seconds, ns % 1_000_000_000, HEAD.encode()),
+            base64.b64encode(jpeg),
+            b'", "format": "jpeg"}',
+        )
+    )
+
+
 def log(ns: int, level: int, message: str, name: str) -> dict[str, Any]:
     return {
         "timestamp": stamp(ns),
