@@ -8,11 +8,11 @@ processes, as the Foxglove app and a browser do: a dashboard viewer (`ws_viewers
 `/ws/episodes/{id}` socket) and a Foxglove client (this file with `--viewer PORT`: the public
 ws-protocol, `/head/image` subscribed). The delay is from a frame's publication (the event's
 `ts`, which is also the Foxglove message's log time) to its arrival, wall clock. After a
-warm-up, two runs:
+warm-up, pairs of runs, alternated:
 the dashboard alone (view on, nobody subscribed), both at once on the same frames, and the
 service's overhead per step in each (wall time less the decision and the fake skill).
 
-    .venv/bin/python bench/foxglove_delay.py [--steps 200]
+    .venv/bin/python bench/foxglove_delay.py [--steps 200] [--rounds 2]
 
 Prints p50/p99 figures; the last line is one JSON object. Never fails on timing.
 """
@@ -132,10 +132,11 @@ async def episode(server: Any, steps: int, foxglove_port: int | None) -> dict[st
     }
 
 
-async def run(steps: int) -> dict[str, Any]:
+async def run(steps: int, rounds: int) -> dict[str, Any]:
     from tests.server.harness import live_server, make_settings
 
-    results: dict[str, Any] = {"steps": steps}
+    results: dict[str, Any] = {"steps": steps, "rounds": rounds}
+    runs: dict[str, list[dict[str, Any]]] = {"dashboard_alone": [], "with_foxglove": []}
     with tempfile.TemporaryDirectory() as tmp:
         settings = make_settings(Path(tmp), budget_s=3.0 * steps)
         server_settings = settings.server.model_copy(update={"foxglove_port": 0})
@@ -144,36 +145,38 @@ async def run(steps: int) -> dict[str, Any]:
             server.lab.frame_size = (320, 240)
             port = server._app.state.foxglove.port
             await episode(server, 20, None)  # warm-up: imports, first JPEGs, the database
-            alone = await episode(server, steps, None)
-            both = await episode(server, steps, port)
-    for key, value in alone.items():
-        results[f"dashboard_alone_{key}"] = value
-    for key, value in both.items():
-        results[f"with_foxglove_{key}"] = value
-    print(
-        f"dashboard alone (view on, nobody subscribed): frame delay p50 "
-        f"{alone['dashboard_p50_ms']} ms, p99 {alone['dashboard_p99_ms']} ms; overhead per "
-        f"decision p50 {alone['overhead_ms_p50']} ms, p99 {alone['overhead_ms_p99']} ms"
-    )
-    print(
-        f"dashboard and Foxglove on the same {both['frames']} frames: dashboard p50 "
-        f"{both['dashboard_p50_ms']} ms, p99 {both['dashboard_p99_ms']} ms "
-        f"({both['dashboard_frames']} received); Foxglove p50 {both['foxglove_p50_ms']} ms, "
-        f"p99 {both['foxglove_p99_ms']} ms ({both['foxglove_frames']} received); overhead "
-        f"per decision p50 {both['overhead_ms_p50']} ms, p99 {both['overhead_ms_p99']} ms"
-    )
+            for _ in range(rounds):  # alternated, so a change in the machine's load hits both
+                runs["dashboard_alone"].append(await episode(server, steps, None))
+                runs["with_foxglove"].append(await episode(server, steps, port))
+    for name, measured in runs.items():
+        for key in measured[0]:
+            results[f"{name}_{key}"] = [m[key] for m in measured]
+    for alone, both in zip(runs["dashboard_alone"], runs["with_foxglove"], strict=True):
+        print(
+            f"dashboard alone (view on, nobody subscribed): frame delay p50 "
+            f"{alone['dashboard_p50_ms']} ms, p99 {alone['dashboard_p99_ms']} ms; service "
+            f"overhead per step p50 {alone['overhead_ms_p50']} ms, p99 {alone['overhead_ms_p99']} ms"
+        )
+        print(
+            f"dashboard and Foxglove on the same {both['frames']} frames: dashboard p50 "
+            f"{both['dashboard_p50_ms']} ms, p99 {both['dashboard_p99_ms']} ms "
+            f"({both['dashboard_frames']} received); Foxglove p50 {both['foxglove_p50_ms']} ms, "
+            f"p99 {both['foxglove_p99_ms']} ms ({both['foxglove_frames']} received); service "
+            f"overhead per step p50 {both['overhead_ms_p50']} ms, p99 {both['overhead_ms_p99']} ms"
+        )
     return results
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--rounds", type=int, default=2, help="alternated pairs of runs")
     parser.add_argument("--viewer", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.viewer is not None:
         asyncio.run(foxglove_viewer(args.viewer))
         return
-    print(json.dumps(asyncio.run(run(args.steps))))
+    print(json.dumps(asyncio.run(run(args.steps, args.rounds))))
 
 
 if __name__ == "__main__":

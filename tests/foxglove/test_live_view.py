@@ -25,6 +25,7 @@ from server.events import (
     SkillStartedEvent,
     Subscription,
 )
+from server.foxglove.preview import read, render
 from server.foxglove.schemas import RECORDED_ONLY, SCHEMAS, TOPICS
 from server.settings import Settings
 from server.state import EpisodeState
@@ -132,6 +133,9 @@ async def test_a_paced_sim_episode_streams_its_frames_transforms_and_scene(
     for topic in set(recorded) & LIVE:
         assert recorded[topic] == (TOPICS[topic], SCHEMAS[TOPICS[topic]]), topic
     assert {"/head/image", "/tf", "/scene", "/log", "/decision", "/budget"} <= set(recorded)
+    # and the layout drawn from it (the docs' picture) shows its last frame
+    still = render(read(path), tmp_path / "layout.png")
+    assert cv2.imread(str(still)).shape == (900, 1600, 3)
 
 
 async def test_off_by_default(tmp_path: Path) -> None:
