@@ -155,14 +155,16 @@ async def run(steps: int, rounds: int) -> dict[str, Any]:
         print(
             f"dashboard alone (view on, nobody subscribed): frame delay p50 "
             f"{alone['dashboard_p50_ms']} ms, p99 {alone['dashboard_p99_ms']} ms; service "
-            f"overhead per step p50 {alone['overhead_ms_p50']} ms, p99 {alone['overhead_ms_p99']} ms"
+            f"overhead per step p50 {alone['overhead_ms_p50']} ms, "
+            f"p99 {alone['overhead_ms_p99']} ms"
         )
         print(
             f"dashboard and Foxglove on the same {both['frames']} frames: dashboard p50 "
             f"{both['dashboard_p50_ms']} ms, p99 {both['dashboard_p99_ms']} ms "
             f"({both['dashboard_frames']} received); Foxglove p50 {both['foxglove_p50_ms']} ms, "
             f"p99 {both['foxglove_p99_ms']} ms ({both['foxglove_frames']} received); service "
-            f"overhead per step p50 {both['overhead_ms_p50']} ms, p99 {both['overhead_ms_p99']} ms"
+            f"overhead per step p50 {both['overhead_ms_p50']} ms, "
+            f"p99 {both['overhead_ms_p99']} ms"
         )
     return results
 
