@@ -10,6 +10,9 @@ of the service's own error body; the token is sent as a header and never appears
 
 from __future__ import annotations
 
+import time
+from datetime import UTC, datetime, timedelta
+from email.utils import parsedate_to_datetime
 from typing import Any
 
 import httpx
@@ -30,8 +33,10 @@ STATUS_WORDS = {
 class ServiceClient:
     """REST calls to one vlmpc service; `open()` hands it the httpx client to use."""
 
-    def __init__(self, label: str) -> None:
+    def __init__(self, label: str, *, same_clock: bool = False) -> None:
         self.label = label
+        #: In-process: the service's clock is this process's (no `Date` header needed).
+        self.same_clock = same_clock
         self._http: httpx.AsyncClient | None = None
 
     def open(self, http: httpx.AsyncClient) -> None:
@@ -55,6 +60,22 @@ class ServiceClient:
     async def post_json(self, path: str, body: dict[str, Any] | None = None) -> Any:
         response = await self._send("POST", path, json=body)
         return response.json()
+
+    async def post_timed(self, path: str) -> tuple[Any, tuple[datetime, datetime] | None]:
+        """The answer, and when the request reached the service by the service's clock, as
+        (earliest, latest): exact in-process (one clock), else from its `Date` header (whole
+        seconds) less the round trip; None when the service sent no date."""
+        sent = datetime.now(UTC)
+        t0 = time.monotonic()
+        response = await self._send("POST", path)
+        if self.same_clock:
+            return response.json(), (sent, sent)
+        header = response.headers.get("date")
+        if not header:
+            return response.json(), None
+        answered = parsedate_to_datetime(header)
+        round_trip = timedelta(seconds=time.monotonic() - t0)
+        return response.json(), (answered - round_trip, answered + timedelta(seconds=1))
 
     async def get_bytes(self, path: str) -> bytes:
         return (await self._send("GET", path)).content

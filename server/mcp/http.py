@@ -69,7 +69,7 @@ class McpMount:
     def __init__(self, app: FastAPI, settings: Settings) -> None:
         self.app = app
         self.token: str | None = None
-        self.service = ServiceClient("in-process")
+        self.service = ServiceClient("in-process", same_clock=True)
         self.server = build_server(self.service)
         # Builds the session manager (DNS-rebinding protection on when bound to loopback).
         self.server.streamable_http_app(

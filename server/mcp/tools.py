@@ -9,6 +9,7 @@ refusal (`is_error`), never a timed stream. A command that is accepted but chang
 
 from __future__ import annotations
 
+from datetime import UTC, datetime
 from typing import Any, Literal
 
 from mcp.server.mcpserver import Image, MCPServer
@@ -158,9 +159,8 @@ def build_server(service: ServiceClient) -> MCPServer[Any]:
         """Stop an episode: the robot stands still at once (also mid-skill or while the
         model thinks) and the episode ends as stopped. Safe to repeat; an episode that had
         already ended is left as it was, and the result says so."""
-        before = await service.get_json(f"/api/episodes/{episode_id}", since=10**6)
-        after = await service.post_json(f"/api/episodes/{episode_id}/stop")
-        return control_result(before, after, "stop")
+        after, sent = await service.post_timed(f"/api/episodes/{episode_id}/stop")
+        return control_result(after, sent, "stop")
 
     @server.tool(annotations=STOPS)
     async def estop(episode_id: str | None = None) -> dict[str, Any]:
@@ -169,9 +169,8 @@ def build_server(service: ServiceClient) -> MCPServer[Any]:
         running in the service, then a stop of all as a backstop. Never refused for
         anything but a missing token; safe to repeat."""
         if episode_id is not None:
-            before = await service.get_json(f"/api/episodes/{episode_id}", since=10**6)
-            after = await service.post_json(f"/api/episodes/{episode_id}/estop")
-            return control_result(before, after, "estop")
+            after, sent = await service.post_timed(f"/api/episodes/{episode_id}/estop")
+            return control_result(after, sent, "estop")
         listed = await service.get_json("/api/episodes", limit=500)
         live = [e["id"] for e in listed["episodes"] if e.get("live")]
         estopped = []
@@ -235,14 +234,36 @@ def _chosen(
     return f"{skill or proposed['skill']} {magnitude or proposed['magnitude']}"
 
 
-def control_result(before: dict[str, Any], after: dict[str, Any], what: str) -> dict[str, Any]:
-    """What a stop did: the state before and after, and whether it changed anything."""
-    was = before["state"]
-    result = {"id": after["id"], "was": was, "state": after["state"]}
-    if was in TERMINAL:
-        result["note"] = f"the episode had already ended ({was}); the {what} changed nothing"
-    result["changed_anything"] = was not in TERMINAL
+def control_result(
+    after: dict[str, Any], sent: tuple[datetime, datetime] | None, what: str
+) -> dict[str, Any]:
+    """What a stop did, told from the episode after it (the stop goes first: no read delays
+    it). Ended otherwise, or stopped before the request reached the service (`sent`, by the
+    service's clock), it changed nothing; when the end and the request are too close to tell
+    apart (a remote service's clock is known to the second), `changed_anything` is None."""
+    state = after["state"]
+    result: dict[str, Any] = {"id": after["id"], "state": state}
+    ended = _utc(after.get("ended_at"))
+    if state != "stopped":
+        why = f"had already ended ({state})" if state in TERMINAL else f"is {state}, not running"
+        result.update(changed_anything=False, note=f"the episode {why}; the {what} changed nothing")
+    elif ended is not None and sent is not None and ended < sent[0]:
+        when = ended.isoformat(timespec="milliseconds")
+        note = f"the episode was already stopped at {when}; the {what} changed nothing"
+        result.update(changed_anything=False, note=note)
+    elif ended is not None and sent is not None and ended >= sent[1]:
+        result["changed_anything"] = True
+    else:
+        note = "the episode ended within a second of this request: this or an earlier stop"
+        result.update(changed_anything=None, note=note)
     return result
+
+
+def _utc(text: str | None) -> datetime | None:
+    if not text:
+        return None
+    moment = datetime.fromisoformat(text)
+    return moment if moment.tzinfo is not None else moment.replace(tzinfo=UTC)
 
 
 def episode_summary(detail: dict[str, Any], last_steps: int) -> dict[str, Any]:

@@ -162,10 +162,11 @@ async def test_stop_mid_skill_leaves_the_robot_still(server: LiveServer, lab: La
         assert robot.moving
         t0 = time.monotonic()
         stopped = await call(session, "stop_episode", episode_id=started["id"])
-        assert stopped["state"] == "stopped" and stopped["changed_anything"]
-        assert not robot.moving and robot.stops and robot.stops[0] - t0 < 0.5
+        assert stopped["state"] == "stopped" and stopped["changed_anything"] is True
+        # the stop goes first (nothing is read before it): the robot is still within 100 ms
+        assert not robot.moving and robot.stops and robot.stops[0] - t0 < 0.1
         again = await call(session, "stop_episode", episode_id=started["id"])
-        assert not again["changed_anything"] and "already ended" in again["note"]
+        assert again["changed_anything"] is False and "already stopped" in again["note"]
         episode = await call(session, "get_episode", episode_id=started["id"])
         assert episode["last_steps"][-1]["stopped"] is True
         # estop with nothing running changes nothing and says so; it is never refused
