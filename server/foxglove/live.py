@@ -18,6 +18,7 @@ import asyncio
 import contextlib
 import json
 import logging
+from collections import deque
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -52,6 +53,7 @@ from server.state import EpisodeState
 log = logging.getLogger(__name__)
 #: Events a view may hold before frames are dropped (a view is one reader, kept cheap).
 QUEUE = 256
+ENDED_KEPT = 256
 LIVE_TOPICS = {t: s for t, s in TOPICS.items() if t not in RECORDED_ONLY}
 
 
@@ -85,6 +87,7 @@ class FoxgloveView:
             name="vlmpc", host=host, port=port, context=self.context
         )
         self.episodes: dict[str, _Episode] = {}
+        self.ended: deque[str] = deque(maxlen=ENDED_KEPT)
         self.tasks: set[asyncio.Task[None]] = set()
         self.fed = 0
 
@@ -152,7 +155,7 @@ class FoxgloveView:
         ns = int(event.ts * 1e9)
         episode_id = event.episode_id
         state = self.episodes.setdefault(episode_id, _Episode())
-        if not state.announced:
+        if not state.announced and episode_id not in self.ended:
             state.announced = True
             self._spawn(self._announce(episode_id, ns), f"foxglove-scene-{episode_id}")
         if isinstance(event, FrameEvent):
@@ -207,6 +210,7 @@ class FoxgloveView:
                 detail = {"state": event.state, "success": event.success, "reason": event.reason}
                 self._event(ns, "episode_ended", episode_id, None, detail)
                 self.episodes.pop(episode_id, None)
+                self.ended.append(episode_id)  # a late event of it announces nothing again
             line = f"episode {episode_id} {event.state}" + (
                 f": {event.reason}" if event.reason else ""
             )

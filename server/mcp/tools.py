@@ -9,6 +9,7 @@ refusal (`is_error`), never a timed stream. A command that is accepted but chang
 
 from __future__ import annotations
 
+import asyncio
 from datetime import UTC, datetime
 from typing import Any, Literal
 
@@ -171,17 +172,20 @@ def build_server(service: ServiceClient) -> MCPServer[Any]:
         if episode_id is not None:
             after, sent = await service.post_timed(f"/api/episodes/{episode_id}/estop")
             return control_result(after, sent, "estop")
-        listed = await service.get_json("/api/episodes", limit=500)
+        listed = await service.get_json("/api/episodes", limit=500)  # no steps: one query
         live = [e["id"] for e in listed["episodes"] if e.get("live")]
-        estopped = []
-        for live_id in live:
-            after = await service.post_json(f"/api/episodes/{live_id}/estop")
-            estopped.append({"id": live_id, "state": after["state"]})
-        backstop = await service.post_json("/api/stop-all")
+        answers = await asyncio.gather(
+            *(service.post_json(f"/api/episodes/{i}/estop") for i in live), return_exceptions=True
+        )
+        backstop = await service.post_json("/api/stop-all")  # whatever started meanwhile
+        estopped = [
+            {"id": i, "state": a["state"]} if isinstance(a, dict) else {"id": i, "error": str(a)}
+            for i, a in zip(live, answers, strict=True)
+        ]
         return {
             "estopped": estopped,
             "also_stopped": [e["id"] for e in backstop["stopped"] if e["id"] not in live],
-            "changed_anything": bool(estopped or backstop["stopped"]),
+            "changed_anything": bool(live or backstop["stopped"]),
         }
 
     @server.tool(annotations=MOVES)
