@@ -93,14 +93,20 @@ def build_server(service: ServiceClient) -> MCPServer[Any]:
         override: bool = False,
         realtime: bool = True,
         success: Literal["detector", "referee", "operator"] | None = None,
+        location: str | None = None,
+        task: str | None = None,
+        max_tokens: int | None = None,
+        max_cost_usd: float | None = None,
     ) -> dict[str, Any]:
         """Start an episode: the robot on `backend` (default sim) starts moving through
         `course` on its own, one skill at a time chosen by `method` (default: the service's;
         `model` for VLM methods), until it reaches the goal, spends `budget_s` seconds of
         skills, or is stopped. A physical robot must pass its pre-flight checks first (a
         refusal names each failed check; nothing moves). With override=true the robot moves
-        only when you approve each proposed skill with decide. Returns the new episode's id;
-        follow it with get_episode."""
+        only when you approve each proposed skill with decide. A real robot takes a
+        `location` instead of a course; `task` names the goal object; `max_tokens` and
+        `max_cost_usd` cap the model's use (the episode ends, robot still, before crossing
+        them). Returns the new episode's id; follow it with get_episode."""
         body = {
             "course": course,
             "backend": backend,
@@ -111,6 +117,10 @@ def build_server(service: ServiceClient) -> MCPServer[Any]:
             "override": override,
             "realtime": realtime,
             "success": success,
+            "location": location,
+            "task": task,
+            "max_tokens": max_tokens,
+            "max_cost_usd": max_cost_usd,
         }
         created = await service.post_json(
             "/api/episodes", {k: v for k, v in body.items() if v is not None}

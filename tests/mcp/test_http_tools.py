@@ -104,6 +104,8 @@ async def test_tools_are_listed_with_what_they_do_to_the_robot(server: LiveServe
         "budget_s",
         "seed",
         "override",
+        "max_tokens",
+        "max_cost_usd",
     }
     assert tools["get_frame"].input_schema["required"] == ["episode_id"]
 
