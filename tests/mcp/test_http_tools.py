@@ -72,14 +72,21 @@ async def test_no_token_or_a_wrong_one_is_refused_and_never_logged(
         wrong = await client.post(
             url, json=INITIALIZE, headers={**MCP_HEADERS, "Authorization": "Bearer not-it"}
         )
-        good = await client.post(
-            url, json=INITIALIZE, headers={**MCP_HEADERS, "Authorization": f"Bearer {TOKEN}"}
+        authorised = {**MCP_HEADERS, "Authorization": f"Bearer {TOKEN}"}
+        good = await client.post(url, json=INITIALIZE, headers=authorised)
+        # bound to loopback: a page elsewhere cannot reach it through DNS rebinding
+        rebound = await client.post(
+            url, json=INITIALIZE, headers={**authorised, "Host": "evil.example:80"}
+        )
+        foreign = await client.post(
+            url, json=INITIALIZE, headers={**authorised, "Origin": "http://evil.example"}
         )
     assert bare.status_code == wrong.status_code == 401
     assert bare.headers["WWW-Authenticate"] == "Bearer"
     assert "token" in bare.json()["error"]["message"]
     assert good.status_code == 200, good.text
     assert good.json()["result"]["serverInfo"]["name"] == "vlmpc"
+    assert rebound.status_code == 421 and foreign.status_code == 403
     # the SDK's client sees the refusal too
     with pytest.raises(BaseExceptionGroup) as raised:
         async with http_session(server.url, None):
