@@ -37,6 +37,8 @@ from server.db.engine import is_sqlite, make_engine, make_sessionmaker
 from server.db.frames import FrameStore
 from server.db.migrate import ensure_schema
 from server.events import EventBus
+from server.foxglove.live import foxglove_view
+from server.mcp.http import McpMount
 from server.memory import HeapTrimmer
 from server.metrics import Metrics
 from server.planners import PlannerRegistry, default_planners
@@ -113,8 +115,13 @@ def create_app(
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        async with open_services(settings, backends, planners) as services:
+        async with (
+            open_services(settings, backends, planners) as services,
+            mcp.running(services.token),
+            foxglove_view(services) as view,  # off unless server.foxglove_port is set
+        ):
             app.state.services = services
+            app.state.foxglove = view
             yield
 
     app = FastAPI(title="vlmpc", version="0.1.0", description=DESCRIPTION, lifespan=lifespan)
@@ -137,6 +144,7 @@ def create_app(
     app.include_router(meta.router)
     app.include_router(robots.router)
     app.include_router(ws.router)
+    mcp = McpMount(app, settings)  # /mcp: the MCP tools, the API token as bearer
     app.include_router(static.router)
     static.mount(app, settings.server.web_dir)
     return app
