@@ -8,7 +8,7 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
 
 from server.db.models import Episode, Step
 from vlmpc_types import Magnitude, Skill
@@ -22,6 +22,26 @@ def _as_utc(value: datetime) -> datetime:
 UtcDatetime = Annotated[datetime, AfterValidator(_as_utc)]
 
 
+def _whole(value: object) -> object:
+    """A float with no fraction is the integer it names: JSON Schema's `integer` is a value,
+    not a spelling, so `7.0` is as valid as `7` (a bool or a string still is not)."""
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
+
+
+#: Makes an integer field of a strict model also take `7.0`, as its JSON Schema promises
+#: (after the field's bounds in `Annotated[...]`, or the document loses them).
+WHOLE = BeforeValidator(_whole)
+
+#: The history policies `planner.history.HistoryPolicy.parse` reads: full, last-K,
+#: budget[:TOKENS], compact[:K] (K and TOKENS positive), in the document and checked here.
+HISTORY_PATTERN = (
+    r"^(full|last-(k:?)?([1-9][0-9]{0,5})?|budget(:[1-9][0-9]{0,8})?"
+    r"|compact([:-][1-9][0-9]{0,5})?)$"
+)
+
+
 class StrictModel(BaseModel):
     model_config = ConfigDict(strict=True, extra="forbid")
 
@@ -29,7 +49,9 @@ class StrictModel(BaseModel):
 class EpisodeCreate(StrictModel):
     """What to run; every field may be left out and then comes from the settings' defaults."""
 
-    backend: str | None = Field(default=None, max_length=32, description="sim, go1 or emulator.")
+    backend: str | None = Field(
+        default=None, min_length=1, max_length=32, description="sim, go1 or emulator."
+    )
     course: str | None = Field(
         default=None, min_length=1, max_length=64, description="Sim course, e.g. indoor-1."
     )
@@ -37,37 +59,42 @@ class EpisodeCreate(StrictModel):
         default=None, max_length=200, description="Real-world place (go1)."
     )
     method: str | None = Field(
-        default=None, max_length=32, description="vlm-pc, offline, random, …"
+        default=None, min_length=1, max_length=32, description="vlm-pc, offline, random, …"
     )
     model: str | None = Field(
         None, max_length=300, description="Model spec, e.g. openai:gpt-4o (VLM methods)."
     )
     history: str | None = Field(
-        default=None, max_length=64, description="History policy, e.g. full."
+        default=None,
+        max_length=64,
+        pattern=HISTORY_PATTERN,
+        description="History policy: full, last-K, budget:TOKENS or compact:K.",
     )
     budget_s: float | None = Field(
         default=None, gt=0, le=3600, description="Skill-time budget (s)."
     )
-    seed: int | None = Field(default=None, ge=0, le=2**31 - 1)
-    planner_seed: int | None = Field(
-        default=None, ge=0, le=2**31 - 1, description="Planner's seed (default: `seed`)."
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1), WHOLE] | None = None
+    planner_seed: Annotated[int, Field(ge=0, le=2**31 - 1), WHOLE] | None = Field(
+        default=None, description="Planner's seed (default: `seed`)."
     )
     task: str | None = Field(default=None, min_length=1, max_length=500)
-    skill_table: str | None = Field(default=None, max_length=32, description="Skill table preset.")
+    skill_table: str | None = Field(
+        default=None, min_length=1, max_length=32, description="Skill table preset."
+    )
     realtime: bool = Field(default=True, description="Sim at real-time pace (for watching).")
     override: bool = Field(default=False, description="Operator approves or replaces each skill.")
     success: Literal["detector", "referee", "operator"] | None = Field(
         default=None,
         description="Who ends it as a success (sim/emulator); go1: always the operator.",
     )
-    max_tokens: int | None = Field(
-        default=None, ge=1, le=10**9, description="Cap on model tokens (default: settings)."
+    max_tokens: Annotated[int, Field(ge=1, le=10**9), WHOLE] | None = Field(
+        default=None, description="Cap on model tokens (default: settings)."
     )
     max_cost_usd: float | None = Field(
         default=None, gt=0, le=10**6, description="Cap on model cost, US $ (default: settings)."
     )
-    max_images_per_request: int | None = Field(
-        default=None, ge=1, le=1000, description="Images per model request (history trimmed)."
+    max_images_per_request: Annotated[int, Field(ge=1, le=1000), WHOLE] | None = Field(
+        default=None, description="Images per model request (history trimmed)."
     )
 
 

@@ -24,6 +24,7 @@ from server.api import (
     exports,
     goal,
     meta,
+    openapi,
     results,
     robots,
     static,
@@ -139,4 +140,5 @@ def create_app(
     app.include_router(ws.router)
     app.include_router(static.router)
     static.mount(app, settings.server.web_dir)
+    openapi.install(app)
     return app

@@ -79,8 +79,8 @@ async def course_map_png(
             "description": "A course file: TOML text as docs/courses.md describes, sent as "
             "application/toml or text/plain (the text is checked, not the type).",
             "content": {
-                "application/toml": {"schema": {"type": "string"}},
-                "text/plain": {"schema": {"type": "string"}},
+                "application/toml": {"schema": {"type": "string", "minLength": 1}},
+                "text/plain": {"schema": {"type": "string", "minLength": 1}},
             },
         }
     },

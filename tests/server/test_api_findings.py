@@ -57,7 +57,8 @@ async def test_course_uploads_declare_and_take_toml_and_plain_text(live: LiveSer
 async def test_the_episode_schema_refuses_an_empty_course(live: LiveServer) -> None:
     schema = (await live.client.get("/openapi.json")).json()
     course = schema["components"]["schemas"]["EpisodeCreate"]["properties"]["course"]
-    assert {"type": "string", "minLength": 1, "maxLength": 64} in course["anyOf"]
+    (text,) = (branch for branch in course["anyOf"] if branch.get("type") == "string")
+    assert text["minLength"] == 1 and text["maxLength"] == 64
     response = await live.client.post(
         "/api/episodes", json={"backend": "sim", "course": ""}, headers=live.auth
     )

@@ -1,5 +1,7 @@
-"""schemathesis against the OpenAPI schema of a real `vlmpc serve`: no 5xx, documented status
-codes and content types, responses that match their schemas, auth that is not ignored."""
+"""schemathesis against the OpenAPI schema of a real `vlmpc serve`, every check on (nothing
+excluded): no 5xx, documented status codes and content types, responses that match their
+schemas, auth that is not ignored, schema-valid data accepted and schema-violating data refused.
+`schemathesis.toml` beside this file says where a documented 422 answers valid data, and why."""
 
 from __future__ import annotations
 
@@ -14,10 +16,7 @@ import httpx
 from tests.server.harness import TOKEN
 from tests.server.serve_process import ServeProcess
 
-# Names (backend, method, course) are checked against the registries at run time, so a
-# schema-valid string may still get a 422 with a reason; positive_data_acceptance would flag it.
-EXCLUDED = "positive_data_acceptance"
-
+CONFIG = Path(__file__).with_name("schemathesis.toml")
 
 #: Generated cases over the whole schema (issue 9: 1,000), spread evenly over the operations.
 TOTAL_CASES = 1000
@@ -38,12 +37,12 @@ def test_schemathesis_finds_no_server_errors(tmp_path: Path) -> None:
         result = subprocess.run(
             [
                 str(cli),
+                "--config-file",
+                str(CONFIG),
                 "run",
                 f"{serve.url}/openapi.json",
                 "--checks",
                 "all",
-                "--exclude-checks",
-                EXCLUDED,
                 "-H",
                 f"Authorization: Bearer {TOKEN}",
                 "--max-examples",
