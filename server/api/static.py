@@ -21,7 +21,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.responses import Response
 from starlette.types import Scope
 
-from server.api.deps import services
+from server.api.deps import services_of
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_WEB_DIR = ROOT / "web"
@@ -34,7 +34,7 @@ router = APIRouter(include_in_schema=False)
 
 
 def web_dir(request: Request) -> Path:
-    configured = services(request).settings.server.web_dir
+    configured = services_of(request).settings.server.web_dir
     return configured if configured is not None else DEFAULT_WEB_DIR
 
 
@@ -54,7 +54,7 @@ def inject_token(page: str, token: str) -> str:
 @router.get("/", response_class=HTMLResponse)
 @router.get("/index.html", response_class=HTMLResponse)
 async def index(request: Request) -> HTMLResponse:
-    svc = services(request)
+    svc = services_of(request)
     path = web_dir(request) / "index.html"
     page = path.read_text(encoding="utf-8") if path.is_file() else PLACEHOLDER
     if svc.settings.server.inject_token_for_loopback and is_loopback(request):

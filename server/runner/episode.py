@@ -300,10 +300,12 @@ class EpisodeRunner:
             self._task.cancel()
 
     async def _halt_robot(self, *, estop: bool) -> None:
+        # In this task, not one of its own: `wait_for` (Python 3.11) would start the robot's
+        # stop as a new task, queued behind everything the loop has ready (frame sends, the
+        # runner woken by the end event): measured 5 ms p50, 40 ms p99 under bench/stop_e2e.
         try:
-            await asyncio.wait_for(
-                self.robot.estop() if estop else self.robot.stop(), FINAL_STOP_TIMEOUT_S
-            )
+            async with asyncio.timeout(FINAL_STOP_TIMEOUT_S):
+                await (self.robot.estop() if estop else self.robot.stop())
         except (RobotError, TimeoutError) as exc:
             log.error("episode %s: robot %s failed: %s", self.id, "estop" if estop else "stop", exc)
 
