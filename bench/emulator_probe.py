@@ -4,6 +4,10 @@ Prints `port N` once listening. Reads lines: `walk` -> waits for a walking comma
 `walk AT`; `still` -> registers a waiter for the next zero-velocity command, prints `armed`,
 then `still AT` when it arrives. AT is the arrival time on CLOCK_MONOTONIC (time.monotonic()),
 one clock for every process on the host, so the bench can subtract its own timestamps.
+
+The robot has a computer of its own; on a shared bench machine its stand-in asks for real-time
+priority (where the OS grants it, as the link process does) so that the figures measure the
+service and the link, not the emulator's wait for a core behind unrelated work.
 """
 
 from __future__ import annotations
@@ -16,6 +20,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from robot_driver.go1.codec import HighCmd, Mode
 from robot_driver.go1.emulator import Go1Emulator
+from robot_driver.go1.realtime import try_realtime
+
+#: Above the service's loop (5), beside the link's (10): the robot is not this machine's work.
+ROBOT_RT_PRIORITY = 10
 
 
 def walking(cmd: HighCmd) -> bool:
@@ -27,6 +35,7 @@ def still(cmd: HighCmd) -> bool:
 
 
 async def main() -> None:
+    try_realtime(ROBOT_RT_PRIORITY, "emulated robot", who="bench emulator")
     loop = asyncio.get_running_loop()
     async with Go1Emulator(port=0) as emulator:
         print(f"port {emulator.address[1]}", flush=True)

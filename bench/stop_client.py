@@ -5,6 +5,7 @@
 Reads lines from stdin:
 - `rest ID`   : POST /api/episodes/ID/stop; prints `sent T0` (taken just before sending),
                 then `done STATUS` when the reply is in.
+- `estop ID`  : the same with POST /api/episodes/ID/estop.
 - `wsopen ID` : opens /ws/episodes/ID with the token, reads the snapshot; prints `open`.
 - `wsstop`    : sends {"type": "stop"} on it; prints `sent T0`, then `done ack` on the ack.
 T0 is CLOCK_MONOTONIC (time.monotonic()), comparable with the emulator's arrival times.
@@ -30,9 +31,10 @@ def main(url: str, token: str) -> None:
             words = line.split()
             if not words:
                 continue
-            if words[0] == "rest":
+            if words[0] in ("rest", "estop"):
+                action = "stop" if words[0] == "rest" else "estop"
                 t0 = time.monotonic()
-                response = client.post(f"/api/episodes/{words[1]}/stop")
+                response = client.post(f"/api/episodes/{words[1]}/{action}")
                 print(f"sent {t0!r}", flush=True)
                 print(f"done {response.status_code}", flush=True)
             elif words[0] == "wsopen":

@@ -57,6 +57,14 @@ class ServerSettings(BaseModel):
         ge=1024,
         description="Larger episode exports (GET /api/episodes/{id}/export) are refused with 413.",
     )
+    loop_rt_priority: int = Field(
+        default=5,
+        ge=0,
+        le=99,
+        description="SCHED_FIFO priority of `vlmpc serve`'s event loop thread where the OS "
+        "grants it (0: normal scheduling): a stop is read at once however busy the machine; "
+        "below the Go1 link's (go1.link_rt_priority, 10), so the link still comes first.",
+    )
 
 
 class RunnerSettings(BaseModel):

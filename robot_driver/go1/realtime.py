@@ -1,4 +1,5 @@
-"""Real-time scheduling for the link's time-critical threads, where the OS grants it."""
+"""Real-time scheduling for time-critical threads, where the OS grants it: the link's sender
+thread and event loop, and the service's event loop (the stop path, `server.cli.serve`)."""
 
 from __future__ import annotations
 
@@ -9,14 +10,26 @@ import os
 log = logging.getLogger("robot_driver.go1.udp_link")
 
 
-def try_realtime(priority: int, what: str = "sender thread") -> None:
+def try_realtime(
+    priority: int,
+    what: str = "sender thread",
+    *,
+    reset_on_fork: bool = False,
+    logger: logging.Logger = log,
+    who: str = "go1 link",
+) -> bool:
     """SCHED_FIFO for the calling thread where the OS allows it (root or CAP_SYS_NICE, or an
-    RLIMIT_RTPRIO); else normal scheduling, logged once."""
+    RLIMIT_RTPRIO); else normal scheduling, logged once. True when granted.
+
+    `reset_on_fork`: threads and processes the caller starts from then on get normal
+    scheduling (SCHED_RESET_ON_FORK), so only this thread runs at real-time priority."""
     if priority <= 0 or not hasattr(os, "sched_setscheduler"):
-        return
+        return False
+    policy = os.SCHED_FIFO | (os.SCHED_RESET_ON_FORK if reset_on_fork else 0)
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        os.sched_setscheduler(0, policy, os.sched_param(priority))
     except OSError as exc:
-        log.info("go1 link: no real-time priority for the %s (%s); normal scheduling", what, exc)
-    else:
-        log.info("go1 link: %s at SCHED_FIFO priority %d", what, priority)
+        logger.info("%s: no real-time priority for the %s (%s); normal scheduling", who, what, exc)
+        return False
+    logger.info("%s: %s at SCHED_FIFO priority %d", who, what, priority)
+    return True

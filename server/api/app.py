@@ -32,6 +32,7 @@ from server.api import (
 )
 from server.api.limits import BodyLimit
 from server.api.services import Services, load_or_create_token
+from server.api.stopfirst import StopFirst
 from server.backends import BackendRegistry, default_backends
 from server.coursework.work import CourseWork
 from server.db.engine import is_sqlite, make_engine, make_sessionmaker
@@ -128,6 +129,7 @@ def create_app(
         )
     errors.install(app)
     app.add_middleware(BodyLimit, max_bytes=settings.server.max_body_bytes)
+    app.add_middleware(StopFirst)  # outermost: a stop tells the robot before anything else
     app.include_router(episodes.router)
     app.include_router(goal.router)
     app.include_router(exports.router)

@@ -3,6 +3,7 @@ token only when it generated it."""
 
 from __future__ import annotations
 
+import logging
 import os
 from pathlib import Path
 from typing import Any
@@ -60,7 +61,25 @@ def serve(
         lifespan="on",
         **UVICORN_WS_OPTIONS,
     )
+    prioritise_loop(settings)
     uvicorn.Server(config).run()
+
+
+def prioritise_loop(settings: Settings) -> bool:
+    """Run the calling thread — the one that will run the event loop — at real-time priority
+    where the OS grants it (`server.loop_rt_priority`), so a stop request is read as soon as it
+    arrives, not after a share of the cores given to whatever else runs on the machine. Threads
+    and processes started from it (the thread pool, the Go1 link process) get normal
+    scheduling; the link process asks for its own, higher, priority."""
+    from robot_driver.go1.realtime import try_realtime
+
+    return try_realtime(
+        settings.server.loop_rt_priority,
+        "event loop",
+        reset_on_fork=True,
+        logger=logging.getLogger("server.cli.serve"),
+        who="vlmpc serve",
+    )
 
 
 def token_notice(settings: Settings) -> tuple[str, str]:

@@ -145,6 +145,12 @@ class EpisodeRunner:
         self._cancel_current()
         await self.wait_done(self.settings.stop_timeout_s * 20)
 
+    async def halt_first(self, *, estop: bool = False) -> None:
+        """A stop's first act, before its request has gone through the API (see
+        `server.api.stopfirst`): the end is asked for and the robot told; `stop()` follows."""
+        self._request_end(EpisodeState.STOPPED, "e-stop" if estop else "operator stop")
+        await self._halt_robot(estop=estop)
+
     async def mark_success(self, reason: str = "operator marked success") -> None:
         """The operator saw the goal reached: the robot stops and the episode succeeds."""
         if self.state.terminal:
