@@ -45,6 +45,10 @@ services:
     command: ["vlmpc", "serve"]
     ports:
       - "127.0.0.1:8000:8000"
+    # Real-time scheduling for the event loop (server.loop_rt_priority, 5) and the Go1 link
+    # (go1.link_rt_priority, 10) where the host grants it: a stop is read at once under load.
+    ulimits:
+      rtprio: 20
     depends_on:
       migrate:
         condition: service_completed_successfully

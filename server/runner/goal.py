@@ -166,13 +166,23 @@ class GoalHook:
         return self.mode == "referee"
 
     # ------------------------------------------------------------------------ per observation
+    def judge(self, observation: Observation) -> asyncio.Future[GoalVerdict]:
+        """Start judging `observation` in a thread now, so the detector runs beside the
+        frame's encoding rather than after it; `after_observe` takes the verdict."""
+        return asyncio.ensure_future(asyncio.to_thread(self.detector.detect, observation))
+
     async def after_observe(
-        self, runner: EpisodeControl, observation: Observation, step: int
+        self,
+        runner: EpisodeControl,
+        observation: Observation,
+        step: int,
+        judging: Awaitable[GoalVerdict] | None = None,
     ) -> bool:
-        """Judge the observation; True when the step must end here (the episode is ending)."""
+        """Judge the observation (or take the verdict `judge()` started); True when the step
+        must end here (the episode is ending)."""
         if self.mode == "referee" and self.referee is not None and self._watch is None:
             self._watch = asyncio.create_task(self._watch_referee(runner), name="goal-referee")
-        verdict = await asyncio.to_thread(self.detector.detect, observation)
+        verdict = await (judging or asyncio.to_thread(self.detector.detect, observation))
         runner.bus.publish(
             GoalVerdictEvent(
                 episode_id=runner.id,

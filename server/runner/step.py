@@ -16,6 +16,7 @@ from dataclasses import asdict
 
 from planner.base import Decision
 from planner.errors import PlannerError
+from planner.goal_detector import GoalVerdict
 from robot_driver.robot import Robot
 from server.db.models import Step
 from server.db.repository import utcnow
@@ -85,9 +86,10 @@ class StepRun:
     async def run(self) -> None:
         """The whole step; it ends early (unrecorded) when the episode is ending."""
         parts = self.parts
-        observation = await self._observe()
-        if parts.goal is not None and await parts.goal.after_observe(
-            parts.control, observation, self.index
+        observation, judging = await self._observe()
+        goal = parts.goal
+        if goal is not None and await goal.after_observe(
+            parts.control, observation, self.index, judging
         ):
             return
         decision = await self._decide(observation)
@@ -102,16 +104,26 @@ class StepRun:
         self.parts.bus.publish(event)
 
     # ----------------------------------------------------------------- the phases
-    async def _observe(self) -> Observation:
+    async def _observe(self) -> tuple[Observation, asyncio.Future[GoalVerdict] | None]:
+        """The observation, stored and published, and the goal detector's verdict on it in
+        the making: the detector's thread and the frame's run side by side (the verdict is
+        still published after the frame)."""
         parts, draft = self.parts, self.draft
         observation = await parts.robot.observe()
         draft.pose_before = observation.pose
-        draft.frame = await parts.live.frames.publish(
-            observation, step=self.index, live=False, store=True
-        )
-        if parts.settings.keeps_depth(parts.config.backend):
-            draft.depth, draft.intrinsics = await parts.recorder.store_depth(observation)
-        return observation
+        judging = parts.goal.judge(observation) if parts.goal is not None else None
+        try:
+            draft.frame = await parts.live.frames.publish(
+                observation, step=self.index, live=False, store=True
+            )
+            if parts.settings.keeps_depth(parts.config.backend):
+                draft.depth, draft.intrinsics = await parts.recorder.store_depth(observation)
+        except BaseException:
+            if judging is not None:
+                judging.cancel()
+                await asyncio.gather(judging, return_exceptions=True)
+            raise
+        return observation, judging
 
     async def _decide(self, observation: Observation) -> Decision | None:
         parts, config = self.parts, self.parts.config
