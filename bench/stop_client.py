@@ -9,6 +9,10 @@ Reads lines from stdin:
 - `wsopen ID` : opens /ws/episodes/ID with the token, reads the snapshot; prints `open`.
 - `wsstop`    : sends {"type": "stop"} on it; prints `sent T0`, then `done ack` on the ack.
 T0 is CLOCK_MONOTONIC (time.monotonic()), comparable with the emulator's arrival times.
+
+The operator's browser runs on a machine of its own; on a shared bench machine this stand-in
+asks for real-time priority where the OS grants it (as the emulated robot does), so that the
+time after T0 is the service's and the link's, not this process waiting for a core.
 """
 
 from __future__ import annotations
@@ -17,12 +21,21 @@ import contextlib
 import json
 import sys
 import time
+from pathlib import Path
 
 import httpx
 from websockets.sync.client import ClientConnection, connect
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from robot_driver.go1.realtime import try_realtime
+
+#: The operator's machine is not this one's work (see the docstring).
+CLIENT_RT_PRIORITY = 10
+
 
 def main(url: str, token: str) -> None:
+    try_realtime(CLIENT_RT_PRIORITY, "operator client", who="bench stop client")
     auth = {"Authorization": f"Bearer {token}"}
     ws: ClientConnection | None = None
     sockets = contextlib.ExitStack()
