@@ -79,13 +79,15 @@ async def test_the_robot_hears_a_stop_before_the_api_handles_it(
     assert refused.status_code == 401
     assert robot.stops == [] and robot.moving
     # With it: the robot was stopped when the handler began, and the episode ends stopped.
-    stopped = await live.control(episode, "stop")
+    await live.control(episode, "stop")
     assert watch.seen == [("stop", 1, 0)]
+    stopped = await live.wait_ended(episode)
     assert stopped["state"] == "stopped" and stopped["end_reason"] == "operator stop"
     # The e-stop: damping first, then the handler.
     episode = await _walking(live)
-    estopped = await live.control(episode, "estop")
+    await live.control(episode, "estop")
     assert watch.seen[-1] == ("stop", 0, 1)
+    estopped = await live.wait_ended(episode)
     assert estopped["state"] == "stopped" and estopped["end_reason"] == "e-stop"
     # Stop-all: every running robot first.
     episode = await _walking(live)
@@ -93,6 +95,7 @@ async def test_the_robot_hears_a_stop_before_the_api_handles_it(
     assert answer.status_code == 200, answer.text
     assert watch.seen[-2:] == [("stop-all", 1, 0), ("stop", 1, 0)]  # stop-all stops each
     assert [e["id"] for e in answer.json()["stopped"]] == [episode]
+    await live.wait_ended(episode)
     # A stop for an episode that is not running is the handler's to refuse, as before.
     again = await live.client.post(f"/api/episodes/{episode}/stop", headers=live.auth)
     assert again.status_code == 200 and again.json()["state"] == "stopped"
@@ -138,7 +141,8 @@ async def test_slow_and_dead_viewers_delay_neither_the_stop_nor_a_fast_viewer(
                 while (await asyncio.wait_for(recorded.get(), 30)).type != "step":
                     pass
             recorded.close()
-            stopped = await server.control(episode, "stop")
+            await server.control(episode, "stop")
+            stopped = await server.wait_ended(episode)
             async with asyncio.timeout(30):
                 viewer = await reader
         events = await published(reference, episode)
