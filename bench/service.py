@@ -11,7 +11,10 @@ after. The frames are 320x240 noise, about 60 kB of JPEG each, one per step at a
 Last, the largest count of viewers joins at once an episode 100 steps in: how long until the
 last has its snapshot, and the longest the event loop stalled meanwhile.
 
-    .venv/bin/python bench/service.py [--steps 200] [--viewers 1,20,100]
+    .venv/bin/python bench/service.py [--steps 200] [--viewers 1,20,100] [--no-rt]
+
+The service's event loop runs at real-time priority where the OS grants it, as `vlmpc serve`
+runs it (`server.loop_rt_priority`; `--no-rt`: normal scheduling, to compare).
 
 Prints p50/p99 figures; the last line is one JSON object. Never fails on timing.
 """
@@ -33,6 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench.service_load import ViewerProcess, rss_mb  # noqa: E402
+from server.cli.serve import prioritise_loop  # noqa: E402
 from server.events import StepRecordedEvent  # noqa: E402
 from tests.server.harness import live_server, make_settings, next_event  # noqa: E402
 
@@ -88,11 +92,16 @@ async def join_storm(server: Any, viewers: int, steps: int) -> dict[str, float]:
 
 
 async def run(
-    steps: int, viewer_procs: int, counts: list[int], storm: bool = True
+    steps: int, viewer_procs: int, counts: list[int], storm: bool = True, rt: bool = True
 ) -> dict[str, object]:
     results: dict[str, object] = {"steps": steps, "viewer_processes": viewer_procs}
     with tempfile.TemporaryDirectory() as tmp:
         settings = make_settings(Path(tmp), budget_s=3.0 * steps)
+        if not rt:
+            server_settings = settings.server.model_copy(update={"loop_rt_priority": 0})
+            settings = settings.model_copy(update={"server": server_settings})
+        granted = prioritise_loop(settings)
+        results["loop_rt_priority"] = settings.server.loop_rt_priority if granted else 0
         async with live_server(settings) as server:
             server.lab.frame_size = (320, 240)
             created = await server.create()
@@ -177,9 +186,14 @@ def main() -> None:
     parser.add_argument(
         "--no-join-storm", action="store_true", help="skip the many-viewers-join-at-once probe"
     )
+    parser.add_argument(
+        "--no-rt", action="store_true", help="the service's loop at normal scheduling"
+    )
     args = parser.parse_args()
     counts = [int(n) for n in args.viewers.split(",")]
-    results = asyncio.run(run(args.steps, args.viewer_processes, counts, not args.no_join_storm))
+    results = asyncio.run(
+        run(args.steps, args.viewer_processes, counts, not args.no_join_storm, not args.no_rt)
+    )
     print(json.dumps(results))
 
 
