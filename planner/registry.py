@@ -23,7 +23,7 @@ from planner.prompts import DEFAULT_PROMPTS, PromptSet, Task, load_prompts
 from planner.random_planner import MagnitudePolicy, RandomPlanner, parse_magnitude_policy
 from planner.skills import SkillTable
 from planner.vlm_planner import VlmPlanner
-from vlmpc_types import Magnitude
+from vlmpc_types import Magnitude, Skill
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,7 +89,8 @@ def _random_planner(options: PlannerOptions) -> Planner:
     policy = options.random_magnitude
     if not isinstance(policy, Magnitude):
         policy = parse_magnitude_policy(policy)
-    return RandomPlanner(seed=options.seed, magnitude=policy)
+    skills = tuple(Skill) if options.skills is None else options.skills.offered
+    return RandomPlanner(seed=options.seed, magnitude=policy, skills=skills)
 
 
 def _offline_planner(options: PlannerOptions, *, use_depth: bool = True) -> Planner:

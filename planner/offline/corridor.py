@@ -28,10 +28,16 @@ class Corridor:
         self.table = table
 
     def distance(self, skill: Skill, magnitude: Magnitude) -> float:
+        """How far a straight skill goes; 0 for one the table does not offer (it is never
+        chosen: `offered.py`)."""
+        if not self.table.offers(skill):
+            return 0.0
         command = self.table.command(skill, magnitude)
         return abs(command.vx) * command.duration
 
     def turn_angle(self, skill: Skill, magnitude: Magnitude) -> float:
+        if not self.table.offers(skill):
+            return 0.0
         command = self.table.command(skill, magnitude)
         return command.yaw_speed * command.duration
 

@@ -50,13 +50,18 @@ class Navigator:
         follow = [(Skill.WALK, S), (Skill.CLIMB, S), (Skill.CRAWL, M)]
         result: list[Option] = []
         here = field.at(pose[0], pose[1])
+        offers = self.rollout.table.offers
+        moves = [(s, m) for s, m in moves if offers(s)]
+        follow = [(s, m) for s, m in follow if offers(s)]
         for skill, magnitude in [*moves, (Skill.BACKWARD, S), (Skill.BACKWARD, M)]:
+            if not offers(skill):
+                continue
             option = self.rollout.score(field, pose, skill, magnitude, goal, 0.0)
             if option is None or skill is banned or self.away(option, here):
                 continue
             result.append(option)
         for turn in (Skill.LEFT, Skill.RIGHT):
-            if turn is banned or under:
+            if turn is banned or under or not offers(turn):
                 continue
             for magnitude in (S, M, L):
                 angle, seconds = self.rollout.turn(turn, magnitude)

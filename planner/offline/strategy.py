@@ -15,7 +15,8 @@ then the corridor rules of VLM-PC's prompt, judged on this frame alone (`corrido
 8. turned away from the way forward and it is free again -> turn back;
 9. what the corridor ahead meets (`Corridor.forward`).
 A corridor rule's choice is then steadied: not a third turn alternating left and right, and
-after Backward never the skill that came just before it.
+after Backward never the skill that came just before it. A rule whose choice needs a skill the
+robot's table does not offer (the Go2's Crawl and Climb) does not answer (`offered.py`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from planner.offline.choice import Choice, deg, describe_path, side_skill
 from planner.offline.corridor import Corridor
 from planner.offline.memory import Memory, PlanStep
 from planner.offline.navigate import Navigator
+from planner.offline.offered import fit, substitute
 from planner.offline.perception import ObstacleKind, Scene
 from planner.offline.progress import TURN_SKILLS
 from planner.offline.recovery import Recovery
@@ -44,6 +46,7 @@ class Strategy:
 
     def __init__(self, settings: OfflineSettings, table: SkillTable) -> None:
         self.s = settings
+        self.table = table
         self.corridor = Corridor(settings, table)
         self.navigator = Navigator(settings, table)
         self.recovery = Recovery(settings)
@@ -65,15 +68,24 @@ class Strategy:
 
     def choose(self, scene: Scene, memory: Memory) -> Choice:
         """The next skill for this scene, given what the episode has shown so far."""
+        unoffered: Choice | None = None
         for rule in self.planners:
             choice = rule(scene, memory)
-            if choice is not None:
-                return choice
+            fitted = None if choice is None else fit(choice, self.table)
+            if fitted is not None:
+                return fitted
+            unoffered = unoffered or choice
         for rule in self.rules:
             choice = rule(scene, memory)
-            if choice is not None:
-                return self.steady(scene, memory, choice)
-        raise AssertionError("the last corridor rule always answers")
+            if choice is None:
+                continue
+            fitted = fit(self.steady(scene, memory, choice), self.table)
+            if fitted is not None:
+                return fitted
+            unoffered = unoffered or choice
+        if unoffered is None:
+            raise AssertionError("the last corridor rule always answers")
+        return substitute(unoffered, self.table, memory.turn_side)
 
     # --- rules taken as they are ---------------------------------------------------------------
 

@@ -67,3 +67,5 @@ class BackendEntry:
     #: whether the robot built for `spec` pushes live frames to `spec.on_frame` (else the
     #: runner polls `observe()` while a skill runs)
     pushes_frames: Callable[[BackendSpec], bool] = _never
+    #: the skill table this robot executes (None: any; the Go2's firmware offers only `go2`)
+    skill_table: str | None = None

@@ -44,6 +44,10 @@ def skills_show(
     for column in ("skill", "magnitude", "vx m/s", "vy m/s", "yaw rad/s", "gait", "height m", "s"):
         out.add_column(column)
     for skill in Skill:
+        why = loaded.unavailable.get(skill)
+        if why is not None:
+            out.add_row(skill.value, "-", f"not offered: {why}", *[""] * 5)
+            continue
         for magnitude in Magnitude:
             c = loaded.command(skill, magnitude)
             out.add_row(
