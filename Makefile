@@ -55,6 +55,9 @@ $(STAMP): pyproject.toml constraints.txt
 	# Unitree's compiled binding is a test peer for the Go1 codec; its metadata pins
 	# dependencies it does not need, hence --no-deps.
 	$(BIN)/pip install -q --disable-pip-version-check --no-deps unitree-legged-sdk==3.8.20231105
+	# Unitree's Python SDK 2 (a re-upload of unitree_sdk2_python) is the Go2 tests' peer; it
+	# pins cyclonedds 0.10.2 and opencv-python, hence --no-deps over cyclonedds 11.
+	$(BIN)/pip install -q --disable-pip-version-check --no-deps unitree-sdk2py-dimos==1.0.3
 	touch $(STAMP)
 
 clean:

@@ -1,0 +1,1 @@
+"""Go2 IDL, emulator and SDK peer tests."""
