@@ -7,23 +7,17 @@ it into a `LinkHealth` for dashboards and health checks (sent over the link sock
 from __future__ import annotations
 
 import collections
-import enum
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from robot_driver.go1.codec import PacketFault
 from robot_driver.go1.crc import CrcVariant
+from robot_driver.link.end import WatchdogTrip
+
+__all__ = ["LinkCounters", "LinkHealth", "WatchdogTrip"]
 
 #: Window for the packets-per-second figures.
 RATE_WINDOW = 1.0
-
-
-class WatchdogTrip(enum.StrEnum):
-    """Why the link cut a motion command short."""
-
-    HEARTBEAT_LOST = "service heartbeat lost"
-    STATE_SILENT = "state stream silent"
-    NOT_FED = "command not fed"
 
 
 @dataclass(frozen=True, slots=True)

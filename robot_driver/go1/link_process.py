@@ -1,121 +1,41 @@
-"""Where a robot's link process listens, how the service starts one, and its entry point.
+"""The Go1 link process's entry point (the shared start, paths and lock: robot_driver/link/).
 
-    python -m robot_driver.go1.link_process --socket PATH --settings-json '{...}'
-
-(`vlmpc go1 link` runs the same server by hand.) A started process gets its own session and
-process group, so a signal to the service's group (Ctrl-C, a supervisor's kill) or the death
-of the service does not take it along; its output goes to a log file next to its socket, not
-to the service's pipes (which die with the service).
+python -m robot_driver.go1.link_process --socket PATH --settings-json '{...}'
 """
 
 from __future__ import annotations
 
-import argparse
-import asyncio
-import hashlib
-import logging
-import os
-import subprocess
 import sys
-import tempfile
-import threading
 from pathlib import Path
 
 from robot_driver.go1.settings import Go1Settings
+from robot_driver.link.process import (
+    EXIT_BUSY,
+    link_dir,
+    link_main,
+    link_pid,
+    socket_path_for,
+    spawn_link,
+)
 
-log = logging.getLogger(__name__)
+__all__ = ["EXIT_BUSY", "MODULE", "link_dir", "link_pid", "main", "socket_path_for", "spawn_link"]
 
-#: Exit code when another link process already serves this robot.
-EXIT_BUSY = 3
-
-
-def link_dir() -> Path:
-    """A folder only this user can enter (sockets, lock files, logs)."""
-    return Path(tempfile.gettempdir()) / f"vlmpc-{os.getuid()}"
-
-
-def socket_path_for(settings: Go1Settings) -> Path:
-    """The link socket of this robot: `link_socket`, else one per robot address."""
-    if settings.link_socket:
-        return Path(settings.link_socket)
-    host, port = settings.robot_address()
-    name = f"{host}-{port}"
-    if len(name) > 60:  # AF_UNIX paths are short (108 bytes)
-        name = hashlib.sha1(name.encode()).hexdigest()[:16]
-    return link_dir() / f"go1-{name}.sock"
+#: What `LinkStarter` runs for a Go1.
+MODULE = "robot_driver.go1.link_process"
 
 
-def lock_path(socket_path: Path) -> Path:
-    return socket_path.parent / (socket_path.name + ".lock")
+async def _run(
+    settings: Go1Settings, socket: Path, exit_after: float | None, linger: float | None
+) -> None:
+    from robot_driver.go1.link_server import run_link
 
-
-def log_path(socket_path: Path) -> Path:
-    return socket_path.parent / (socket_path.name + ".log")
-
-
-def link_pid(socket_path: Path) -> int | None:
-    """The pid the running link process wrote into its lock file (None: none written)."""
-    try:
-        text = lock_path(socket_path).read_text().strip()
-    except FileNotFoundError:
-        return None
-    return int(text) if text.isdigit() else None
-
-
-def spawn_link(settings: Go1Settings, socket_path: Path) -> subprocess.Popen[bytes]:
-    """Start a link process for `settings`' robot on `socket_path` (returns at once)."""
-    socket_path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
-    log_file = log_path(socket_path).open("ab")
-    try:
-        proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "robot_driver.go1.link_process",
-                "--socket",
-                str(socket_path),
-                "--settings-json",
-                settings.model_dump_json(),
-                "--exit-after",
-                str(settings.link_exit_after),
-                "--linger",
-                str(settings.link_linger),
-            ],
-            stdin=subprocess.DEVNULL,
-            stdout=log_file,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,
-            close_fds=True,
-        )
-    finally:
-        log_file.close()
-    # It outlives controllers but is our child while we live: reap it when it exits.
-    threading.Thread(target=proc.wait, name=f"go1-link-reaper-{proc.pid}", daemon=True).start()
-    return proc
+    await run_link(settings, socket, exit_after=exit_after, linger=linger)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="The Go1 link process (see link_server.py).")
-    parser.add_argument("--socket", type=Path, required=True)
-    parser.add_argument("--settings-json", required=True)
-    parser.add_argument("--exit-after", type=float, default=60.0)
-    parser.add_argument("--linger", type=float, default=5.0)
-    args = parser.parse_args(argv)
-    logging.basicConfig(
-        level=logging.INFO, format="%(asctime)s %(process)d %(name)s %(levelname)s %(message)s"
+    return link_main(
+        argv, "The Go1 link process (see robot_driver/link/server.py).", Go1Settings, _run
     )
-    from robot_driver.go1.link_lock import LinkLockError
-    from robot_driver.go1.link_server import run_link
-
-    # The sender thread needs the GIL every 2 ms; the default 5 ms switch interval is too long.
-    sys.setswitchinterval(0.0005)
-    settings = Go1Settings.model_validate_json(args.settings_json)
-    try:
-        asyncio.run(run_link(settings, args.socket, exit_after=args.exit_after, linger=args.linger))
-    except LinkLockError as exc:
-        log.warning("%s", exc)
-        return EXIT_BUSY
-    return 0
 
 
 if __name__ == "__main__":

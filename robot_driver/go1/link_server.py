@@ -1,322 +1,117 @@
-"""The Go1 link process: the UDP link to one robot, served to one controller over a Unix socket.
+"""The Go1's end of its link process: the UDP link (`UdpLink`, 500 Hz) as a `RobotEnd`.
 
-    service (Go1Link) ──frames over a Unix socket──► LinkServer ──UdpLink 500 Hz──► Go1
+    service (Go1Link) ──frames──► LinkServer (robot_driver/link/server.py) ──Go1End──► Go1
 
-One controller at a time: a HELLO while another controller's connection is open is REFUSED
-(the holder may be slow; it is not dead until its connection closes). Observers (HELLO with
-`role: observer`, e.g. a health check) are welcome any time: they get states, health and trips
-and may send nothing else. A lock file next to the socket keeps a second link process off the
-same robot (link_lock.py); a connection and the commands it may send are link_session.py's.
-
-The heartbeat. Every frame from the controller carries its send time; a frame older than
-`heartbeat_timeout` is refused (counted as `stale_commands`), a fresh one is a heartbeat. When
-the newest heartbeat is older than `heartbeat_timeout` (service killed, hung, event loop
-stalled) the sender thread drops the motion by itself (zero velocity, streamed on); a closed
-connection without RELEASE (kill -9) does the same at once. `stance_after` seconds later the
-link lowers the robot (mode 5, stand down; an e-stopped robot stays in damping) and revokes the
-lost controller. A new controller that attaches to a lowered robot first gets it stood up
-(mode 6, then mode 0) and is welcomed after that. Without a controller the process exits
-`exit_after` seconds after a loss, `linger` seconds after an orderly release (None: never).
+What is the Go1's own: the frames carry HighCmds (IDLE, MOTION, ...), a lost controller's robot
+is lowered with mode 5 (stand down) and a new controller's stood up with mode 6 then mode 0,
+and a controller is told the link's UDP address and the limits it clamps to.
 """
 
 from __future__ import annotations
 
 import asyncio
-import contextlib
-import logging
-import os
-import signal
-import time
+import collections
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from robot_driver.go1.codec import HighCmd, Mode
-from robot_driver.go1.frames import (
-    PROTOCOL_VERSION,
-    Frame,
-    FrameError,
-    Kind,
-    json_frame,
-    state_frame,
-)
-from robot_driver.go1.link_health import WatchdogTrip
-from robot_driver.go1.link_lock import LinkLock
-from robot_driver.go1.link_session import Session, apply_command
-from robot_driver.go1.realtime import try_realtime
+from robot_driver.go1.frames import parse_cmd, parse_motion
 from robot_driver.go1.settings import Go1Settings
 from robot_driver.go1.udp_link import UdpLink
+from robot_driver.link.end import StateCallback, WatchdogTrip
+from robot_driver.link.frames import Frame, FrameError, Kind, floats_frame, parse_flag
+from robot_driver.link.server import STATE_FORWARD_HZ, LinkServer
 
-log = logging.getLogger(__name__)
+__all__ = ["STATE_FORWARD_HZ", "Go1End", "run_link"]
 
-#: States forwarded to the controller per second at most (it needs the pose, not 500 Hz).
-STATE_FORWARD_HZ = 100.0
-#: Health goes with every forwarded state, and at least this often (a silent robot).
-HEALTH_HZ = 10.0
-#: How often the link checks heartbeat, stance and exit times.
-WATCH_PERIOD = 0.005
-#: A frame stamped this far in the future is refused too (a peer on another clock).
-FUTURE_TOLERANCE = 0.05
 #: Standing up a lowered robot (mode 6) before a new controller gets it.
 STAND_UP_SECONDS = 1.5
-#: States are skipped while this much is queued for a controller that does not read.
-MAX_QUEUED = 256 * 1024
-#: A refused peer that does not close its end is closed after this long.
-REFUSED_GRACE = 2.0
-#: Stale commands are logged the first time and then every this many times.
-STALE_LOG_EVERY = 100
 
 
-class LinkServer:
-    """The link process's body; `run()` returns when the process should exit."""
+class Go1End:
+    """`UdpLink` as the link server's robot end."""
 
-    def __init__(
-        self,
-        settings: Go1Settings,
-        socket_path: Path,
-        *,
-        exit_after: float | None,
-        linger: float | None,
-        clock: Callable[[], float] = time.monotonic,
-    ) -> None:
+    def __init__(self, settings: Go1Settings) -> None:
         self.settings = settings
-        self.socket_path = socket_path
-        self.exit_after = exit_after or None
-        self.linger = linger
-        self._clock = clock
-        self.udp = UdpLink(settings, clock=clock)
-        self.controller: Session | None = None
-        #: Read-only peers (health checks): they get STATE, HEALTH and TRIP, and send nothing.
-        self.observers: set[Session] = set()
-        self.lost_at: float | None = None
-        self.lowered = False
-        self._free_since = clock()
-        self._free_after: float | None = linger
-        self._last_forward = -1.0
-        self._health_sent_at = -1.0
-        self._stopping = asyncio.Event()
-        self._lock = LinkLock(socket_path)
-        self._tasks: set[asyncio.Task[None]] = set()
+        self.udp = UdpLink(settings)
+        self.period_errors: collections.deque[float] = self.udp.period_errors
 
-    # lifecycle ---------------------------------------------------------------------------
-    async def run(self) -> None:
-        self._lock.take()
-        # The loop thread carries the stop path (frame in, packet out): real-time too.
-        try_realtime(self.settings.link_rt_priority, "link event loop")
-        server: asyncio.AbstractServer | None = None
-        try:
-            with contextlib.suppress(FileNotFoundError):
-                self.socket_path.unlink()  # a dead link's socket: the lock says it is ours now
-            await self.udp.open(on_trip=self._on_trip, on_state=self._on_state)
-            loop = asyncio.get_running_loop()
-            server = await loop.create_unix_server(lambda: Session(self), str(self.socket_path))
-            self.socket_path.chmod(0o600)
-            for sig in (signal.SIGTERM, signal.SIGINT):
-                loop.add_signal_handler(sig, self._stopping.set)
-            log.info("go1 link process %d serving %s", os.getpid(), self.socket_path)
-            await self._watch()
-        finally:
-            if server is not None:
-                server.close()
-            for session in (self.controller, *self.observers):
-                if session is not None:
-                    session.close()
-            with contextlib.suppress(FileNotFoundError):
-                self.socket_path.unlink()
-            await self.udp.close()
-            self._lock.release()
-            log.info("go1 link process %d exits", os.getpid())
+    @property
+    def heartbeat_at(self) -> float:
+        return self.udp.heartbeat_at
 
-    async def _watch(self) -> None:
-        while not self._stopping.is_set():
-            now = self._clock()
-            self._check(now)
-            if now - self._health_sent_at >= 1.0 / HEALTH_HZ:
-                self._send_health()
-            await asyncio.sleep(WATCH_PERIOD)
+    @heartbeat_at.setter
+    def heartbeat_at(self, value: float) -> None:
+        self.udp.heartbeat_at = value
 
-    def _check(self, now: float) -> None:
-        timeout = self.settings.heartbeat_timeout
-        if (
-            self.controller is not None
-            and self.lost_at is None
-            and now - self.udp.heartbeat_at > timeout
-        ):
-            self._lose(f"heartbeat of pid {self.controller.pid} lost", now)
-        lost_at = self.lost_at
-        if lost_at is not None and not self.lowered and now - lost_at >= self.settings.stance_after:
-            self._lower()
-        free_after = self._free_after
-        if (
-            self.controller is None
-            and free_after is not None
-            and now - self._free_since >= free_after
-        ):
-            log.info("go1 link: no controller for %.1f s; exiting", now - self._free_since)
-            self._stopping.set()
+    async def open(self, on_trip: Callable[[WatchdogTrip], None], on_state: StateCallback) -> None:
+        await self.udp.open(on_trip=on_trip, on_state=on_state)
 
-    # controller events ---------------------------------------------------------------------
-    def on_frame(self, session: Session, f: Frame) -> None:
-        if f.kind is Kind.HELLO:
-            self._hello(session, f)
-            return
-        if session.refused:
-            return  # its heartbeats until it reads REFUSED
-        if session is not self.controller:
-            raise FrameError(f"{f.kind.name} from a peer that is not the controller")
-        now = self._clock()
-        sent_at = f.sent_at
-        if now - sent_at > self.settings.heartbeat_timeout or sent_at - now > FUTURE_TOLERANCE:
-            self.udp.counters.stale_commands += 1
-            if self.udp.counters.stale_commands % STALE_LOG_EVERY == 1:
-                log.warning(
-                    "go1 link: refused a stale %s (sent %.0f ms ago; %d so far)",
-                    f.kind.name,
-                    (now - sent_at) * 1e3,
-                    self.udp.counters.stale_commands,
-                )
-            return
-        if self.lost_at is not None:
-            log.warning("go1 link: heartbeat back after %.3f s", now - self.lost_at)
-            self.lost_at = None
-        self.udp.heartbeat_at = max(self.udp.heartbeat_at, sent_at)
-        apply_command(self.udp, session, f)
+    async def close(self) -> None:
+        await self.udp.close()
 
-    def _hello(self, session: Session, f: Frame) -> None:
-        hello = f.json()
-        session.pid = hello.get("pid")
-        holder = self.controller
-        observer = hello.get("role") == "observer"
-        if hello.get("version") != PROTOCOL_VERSION:
-            reason = f"protocol {hello.get('version')!r}; this link speaks {PROTOCOL_VERSION}"
-        elif holder is not None and holder is not session and not observer:
-            reason = f"the Go1 link is held by another live service (pid {holder.pid})"
-        else:
-            reason = ""
-        if reason:
-            log.warning("go1 link: refused pid %s: %s", session.pid, reason)
-            session.send(json_frame(Kind.REFUSED, {"reason": reason}))
-            # The peer closes on REFUSED; closing first could lose the frame (its next write
-            # fails and its transport drops unread data), so only a peer that stays is closed.
-            session.refused = True
-            asyncio.get_running_loop().call_later(REFUSED_GRACE, session.close)
-            return
-        if observer:
-            self.observers.add(session)
-            session.send(json_frame(Kind.WELCOME, self._welcome_info("observer")))
-            return
-        self.controller = session
-        self.udp.heartbeat_at = self._clock()
-        self.lost_at = None
-        task = asyncio.get_running_loop().create_task(self._welcome(session))
-        self._tasks.add(task)
-        task.add_done_callback(self._tasks.discard)
+    @property
+    def damping(self) -> bool:
+        return self.udp.damping
 
-    async def _welcome(self, session: Session) -> None:
-        if self.lowered:
-            log.info("go1 link: standing the robot up for pid %s", session.pid)
-            self.udp.set_idle(HighCmd(mode=Mode.STAND_UP))
-            await asyncio.sleep(STAND_UP_SECONDS)  # the robot's own stand-up takes this long
-            self.udp.set_idle(HighCmd())
-            self.lowered = False
-        if session is not self.controller:
-            return
-        session.send(json_frame(Kind.WELCOME, self._welcome_info("controller")))
-        log.info("go1 link: controller pid %s attached", session.pid)
+    def count_stale(self) -> int:
+        self.udp.counters.stale_commands += 1
+        return self.udp.counters.stale_commands
 
-    def _welcome_info(self, role: str) -> dict[str, Any]:
-        host, port = self.udp.local_address
-        return {
-            "pid": os.getpid(),
-            "role": role,
-            "udp": [host, port],
-            "robot": list(self.udp.robot),
-            "damping": self.udp.damping,
-            "limits": self.settings.limits.model_dump(mode="json"),
-        }
+    def trip(self, trip: WatchdogTrip) -> None:
+        self.udp.trip(trip)
 
-    def on_closed(self, session: Session) -> None:
-        self.observers.discard(session)
-        if session is not self.controller:
-            return
-        self.controller = None
-        now = self._clock()
-        self._free_since = now
-        if session.released:
-            log.info("go1 link: controller pid %s released the link", session.pid)
-            self._free_after = self.linger
-            return
-        self._free_after = self.exit_after
-        if self.lost_at is None:
-            self._lose(f"connection of pid {session.pid} closed without release", now)
-
-    def _lose(self, why: str, now: float) -> None:
-        self.udp.trip(WatchdogTrip.HEARTBEAT_LOST)
+    def send_now(self) -> None:
         self.udp.send_now()
-        self.lost_at = now
-        log.warning(
-            "go1 link: %s; zero velocity, lowering in %.1f s unless it comes back",
-            why,
-            self.settings.stance_after,
-        )
 
-    def _lower(self) -> None:
-        self.lowered = True
+    def clear_motion(self) -> None:
+        self.udp.clear_motion()
+
+    def lower(self) -> None:
         if not self.udp.damping:
             self.udp.set_idle(HighCmd(mode=Mode.STAND_DOWN))
             self.udp.send_now()
-        log.warning("go1 link: robot lowered (%s)", "damping" if self.udp.damping else "stand down")
-        lost = self.controller
-        if lost is not None:
-            lost.send(
-                json_frame(
-                    Kind.REVOKED,
-                    {"reason": "heartbeat lost; the link lowered the robot and took control back"},
-                )
-            )
-            lost.refused = True  # as for REFUSED: it closes; we close after a grace
-            asyncio.get_running_loop().call_later(REFUSED_GRACE, lost.close)
-            self.controller = None
-            self._free_since = self._clock()
-            self._free_after = self.exit_after
 
-    # link events -------------------------------------------------------------------------
-    def _on_trip(self, trip: WatchdogTrip) -> None:
-        # Health first: the controller's view has the trip counted when it hears of it.
-        self._send_health()
-        for session in self._peers():
-            session.send(json_frame(Kind.TRIP, {"trip": trip.value}))
+    async def stand_up(self) -> None:
+        self.udp.set_idle(HighCmd(mode=Mode.STAND_UP))
+        await asyncio.sleep(STAND_UP_SECONDS)  # the robot's own stand-up takes this long
+        self.udp.set_idle(HighCmd())
 
-    def _on_state(self, packet: bytes, at: float) -> None:
-        if at - self._last_forward < 1.0 / STATE_FORWARD_HZ:
-            return
-        self._last_forward = at
-        self._send_health()
-        frame = state_frame(at, packet)
-        for session in self._peers():
-            session.send(frame)
+    def welcome_info(self) -> dict[str, Any]:
+        host, port = self.udp.local_address
+        return {
+            "udp": [host, port],
+            "robot": list(self.udp.robot),
+            "limits": self.settings.limits.model_dump(mode="json"),
+        }
 
-    def _peers(self) -> list[Session]:
-        """The controller and the observers that read what they are sent (a peer that does
-        not read gets no more until its backlog drains: the link never waits for one)."""
-        peers = [] if self.controller is None else [self.controller]
-        peers += self.observers
-        return [p for p in peers if p.backlog <= MAX_QUEUED]
+    def health(self) -> dict[str, Any]:
+        return self.udp.health().as_dict()
 
-    def _send_health(self) -> None:
-        self._health_sent_at = self._clock()
-        peers = self._peers()
-        if peers:
-            frame = json_frame(Kind.HEALTH, self._health())
-            for session in peers:
-                session.send(frame)
-
-    def _health(self) -> dict[str, Any]:
-        data = self.udp.health().as_dict()
-        data["heartbeat_age"] = self._clock() - self.udp.heartbeat_at
-        data["lowered"] = self.lowered
-        data["damping"] = self.udp.damping
-        return data
+    def apply(self, f: Frame, reply: Callable[[bytes], None]) -> None:
+        udp = self.udp
+        match f.kind:
+            case Kind.IDLE:
+                udp.set_idle(parse_cmd(f))
+            case Kind.MOTION:
+                cmd, until, fed = parse_motion(f)
+                udp.set_motion(cmd, until, fed)
+            case Kind.CLEAR:
+                udp.clear_motion()
+            case Kind.DAMPING:
+                udp.set_damping(parse_flag(f))
+            case Kind.FEED:
+                udp.feed()
+            case Kind.SEND_NOW:
+                udp.send_now()
+            case Kind.PERIODS:
+                values = list(udp.period_errors)
+                if parse_flag(f):
+                    udp.period_errors.clear()
+                reply(floats_frame(Kind.PERIODS_REPLY, values))
+            case _:
+                raise FrameError(f"{f.kind.name} is not a Go1 controller frame")
 
 
 async def run_link(
@@ -326,6 +121,9 @@ async def run_link(
     exit_after: float | None,
     linger: float | None,
 ) -> None:
-    """Serve the link until a signal or an exit time (LinkLockError, link_lock.py, if one
-    already runs)."""
-    await LinkServer(settings, socket_path, exit_after=exit_after, linger=linger).run()
+    """Serve the Go1 link until a signal or an exit time (LinkLockError, robot_driver/link/
+    lock.py, if one already runs)."""
+    server = LinkServer(
+        Go1End(settings), settings, socket_path, exit_after=exit_after, linger=linger
+    )
+    await server.run()

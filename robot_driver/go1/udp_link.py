@@ -37,8 +37,8 @@ from robot_driver.go1.codec import (
 )
 from robot_driver.go1.limits import clamp_high_cmd
 from robot_driver.go1.link_health import LinkCounters, LinkHealth, WatchdogTrip
-from robot_driver.go1.realtime import try_realtime
 from robot_driver.go1.settings import Go1Settings
+from robot_driver.link.realtime import try_realtime
 
 log = logging.getLogger(__name__)
 

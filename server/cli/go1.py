@@ -219,9 +219,9 @@ def link(
     A service (`vlmpc serve` with backend go1 or emulator) attaches to it instead of starting
     its own; it keeps running between services. Other settings come from VLMPC_GO1__… / TOML.
     """
-    from robot_driver.go1.link_lock import LinkLockError
     from robot_driver.go1.link_process import socket_path_for
     from robot_driver.go1.link_server import run_link
+    from robot_driver.link.lock import LinkLockError
     from server.cli.config import load_settings
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")

@@ -5,8 +5,7 @@ from __future__ import annotations
 import logging
 import os
 
-# logged as the UDP link: its sender thread is what asks
-log = logging.getLogger("robot_driver.go1.udp_link")
+log = logging.getLogger(__name__)
 
 
 def try_realtime(priority: int, what: str = "sender thread") -> None:
@@ -17,6 +16,6 @@ def try_realtime(priority: int, what: str = "sender thread") -> None:
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except OSError as exc:
-        log.info("go1 link: no real-time priority for the %s (%s); normal scheduling", what, exc)
+        log.info("link: no real-time priority for the %s (%s); normal scheduling", what, exc)
     else:
-        log.info("go1 link: %s at SCHED_FIFO priority %d", what, priority)
+        log.info("link: %s at SCHED_FIFO priority %d", what, priority)

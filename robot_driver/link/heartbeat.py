@@ -40,7 +40,7 @@ class Heartbeat:
     ) -> None:
         """Beat (`beat(now)`) while `alive()`; after LINK_SILENT_TIMEOUT without a frame,
         call `silent(seconds)` once and stop."""
-        self._task = asyncio.create_task(self._run(alive, beat, silent), name="go1-heartbeat")
+        self._task = asyncio.create_task(self._run(alive, beat, silent), name="link-heartbeat")
 
     async def stop(self) -> None:
         task, self._task = self._task, None
