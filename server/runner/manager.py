@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from sqlalchemy.ext.asyncio import AsyncSession, async_sessionmaker
 
 from planner.pricing import PriceTableError, load_price_table
-from planner.skills import PRESETS, SkillTableError, load_skill_table
 from robot_driver.go1.robot import Go1Robot
 from robot_driver.robot import Robot
 from server.backends import BackendRegistry, BackendSpec
@@ -40,6 +39,7 @@ from server.runner.goal import effective_mode, goal_hook_for
 from server.runner.live import FramePublisher, LiveFrames
 from server.runner.operator import OperatorChoice
 from server.runner.recorder import Recorder
+from server.runner.tables import skill_table_for
 from server.schemas import EpisodeCreate
 from server.settings import Settings
 from server.state import EpisodeState
@@ -122,30 +122,7 @@ class EpisodeManager:
         method = request.method or self.planners.default_method(self.settings)
         method_entry = self.planners.get(method)
         model = request.model or (d.model if method_entry.uses_model else None)
-        skill_table_name = request.skill_table or entry.skill_table or d.skill_table
-        if request.skill_table is not None and request.skill_table not in PRESETS:
-            raise BadRequestError(
-                f"unknown skill table {request.skill_table!r}; presets {list(PRESETS)}",
-                field="skill_table",
-            )
-        if entry.skill_table is not None and skill_table_name != entry.skill_table:
-            raise BadRequestError(
-                f"backend {backend_name!r} executes skill table {entry.skill_table!r} only",
-                field="skill_table",
-            )
-        try:
-            skills = load_skill_table(skill_table_name)
-        except SkillTableError as exc:
-            raise BadRequestError(str(exc), field="skill_table") from exc
-        if skills.unavailable and method_entry.uses_model:
-            # The prompts offer the model all six skills; a robot without some must not be
-            # driven by them (vlmpc skills show NAME lists what it cannot do).
-            raise BadRequestError(
-                f"method {method!r} offers the model every skill, but skill table "
-                f"{skills.name!r} has no {', '.join(s.value for s in skills.unavailable)}; "
-                "use a method without a model (offline-rgb, random)",
-                field="method",
-            )
+        skills = skill_table_for(request.skill_table, entry, d.skill_table, method_entry)
         caps = self._caps(request, model if method_entry.uses_model else None)
         task_text = request.task or d.task
         budget = request.budget_s or self.settings.runner.budget_s
