@@ -2,10 +2,10 @@
 
 The Go2 talks DDS on its wired interface (domain 0); its emulator and the tests talk it on `lo`
 in a domain of their own. `dds_config(interface)` is the Cyclone configuration both use: only
-that interface, multicast off, unicast discovery of participants on the same host
-(`127.0.0.1` as a peer when the interface is loopback), no trace file. Unitree's SDK
-(`ChannelFactoryInitialize(domain, "lo")`) binds `lo` with multicast "default", which on a
-loopback without the MULTICAST flag is unicast too, so the two find each other.
+that interface, for discovery and data, with its multicast as Cyclone's "default" (on `lo`
+that stays on this host; Unitree's SDK, `ChannelFactoryInitialize(domain, "lo")`, announces
+its participants there, so a configuration with multicast off would never discover it), and
+`127.0.0.1` as a unicast peer on loopback besides. No trace file.
 
 `DdsNode` owns a `DomainParticipant` in a `Domain` it shares with the process's other nodes in
 that domain (Cyclone takes one configuration per domain id and process; one process can hold
@@ -45,12 +45,12 @@ READER_DEPTH = 64
 
 
 def dds_config(interface: str = "lo") -> str:
-    """A Cyclone DDS XML configuration that uses only `interface` and never multicasts."""
+    """A Cyclone DDS XML configuration that uses only `interface` (discovery and data)."""
     peers = '<Peers><Peer address="127.0.0.1"/></Peers>' if interface in ("lo", "lo0") else ""
     return (
         '<?xml version="1.0" encoding="UTF-8" ?><CycloneDDS><Domain Id="any"><General>'
-        f'<Interfaces><NetworkInterface name="{interface}" multicast="false"/></Interfaces>'
-        "<AllowMulticast>false</AllowMulticast></General>"
+        f'<Interfaces><NetworkInterface name="{interface}" multicast="default"/></Interfaces>'
+        "</General>"
         f"<Discovery><ParticipantIndex>auto</ParticipantIndex>{peers}</Discovery>"
         "</Domain></CycloneDDS>"
     )
