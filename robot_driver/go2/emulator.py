@@ -54,6 +54,8 @@ EMULATOR_DOMAIN = 42
 STATE_HZ = 200.0
 #: `rt/lowstate` rate (a LowState_ costs about 0.25 ms to serialise).
 LOW_HZ = 100.0
+#: The course emulator's HTTP port (head stream, referee); the Go1 emulator's is 8090.
+EMULATOR_HTTP_PORT = 8091
 
 
 @dataclass(frozen=True, slots=True)

@@ -20,13 +20,16 @@ from robot_driver.go1.emulated_health import EmulatedHealth
 from robot_driver.go1.referee import REFEREE_PATH, CourseReferee
 from robot_driver.go1.settings import EMULATOR_HEAD_SIZE
 from robot_driver.go1.sim_motion import SimMotion
-from robot_driver.go2.emulator import EMULATOR_DOMAIN, LOW_HZ, STATE_HZ, Go2Emulator
+from robot_driver.go2.emulator import (
+    EMULATOR_DOMAIN,
+    EMULATOR_HTTP_PORT,
+    LOW_HZ,
+    STATE_HZ,
+    Go2Emulator,
+)
 from robot_driver.sim import SimRobot
 
 log = logging.getLogger(__name__)
-
-#: The Go2 course emulator's HTTP port (head stream, referee); the Go1's is 8090.
-EMULATOR_HTTP_PORT = 8091
 
 
 class Go2CourseEmulator:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from planner.skills import PRESETS, SkillTableError, load_skill_table
-from server.cli import config, db, go1, plan, run, serve, sim
+from server.cli import config, db, go1, go2, plan, run, serve, sim
 from server.cli import eval as evaluation
 from vlmpc_types import Magnitude, Skill
 
@@ -23,6 +23,7 @@ app.command("run")(run.run)
 app.add_typer(db.db_app, name="db")
 app.add_typer(config.config_app, name="config")
 app.add_typer(go1.go1_app, name="go1")
+app.add_typer(go2.go2_app, name="go2")
 sim.register(app)
 evaluation.register(app)
 

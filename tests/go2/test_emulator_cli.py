@@ -1,0 +1,56 @@
+"""`vlmpc go2 emulate` as an operator runs it: a process that serves the sport service and the
+state topics in the domain it was given, prints how to reach it, and stops on Ctrl-C."""
+
+from __future__ import annotations
+
+import asyncio
+import signal
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from robot_driver.go2.idl import SPORT_SERVICE, RpcCode, SportApi
+from tests.go2.dds_domains import free_domain
+from tests.go2.rpc_client import ServiceClient
+
+ROOT = Path(__file__).parents[2]
+
+
+@pytest.fixture
+def domain() -> Iterator[int]:
+    with free_domain() as d:
+        yield d
+
+
+async def test_emulate_serves_its_domain_and_stops_on_ctrl_c(domain: int) -> None:
+    process = await asyncio.create_subprocess_exec(
+        sys.executable,
+        "-m",
+        "server.cli.main",
+        "go2",
+        "emulate",
+        "--domain",
+        str(domain),
+        "--quiet",
+        cwd=ROOT,
+        stdout=asyncio.subprocess.PIPE,
+        stderr=asyncio.subprocess.DEVNULL,
+    )
+    assert process.stdout is not None
+    try:
+        banner = (await asyncio.wait_for(process.stdout.readline(), 30.0)).decode()
+        assert f"DDS domain {domain} on lo" in banner and "200 Hz" in banner
+        hint = (await asyncio.wait_for(process.stdout.readline(), 5.0)).decode()
+        assert f'ChannelFactoryInitialize({domain}, "lo")' in hint
+        async with ServiceClient(domain, SPORT_SERVICE) as sport:
+            reply = await sport.call(SportApi.STAND_UP)
+            assert reply.header.status.code == RpcCode.OK
+            state = await sport.next_state(5.0)
+            assert state.mode == 6  # joint lock: standing up
+    finally:
+        if process.returncode is None:
+            process.send_signal(signal.SIGINT)
+        code = await asyncio.wait_for(process.wait(), 10.0)
+    assert code == 0
