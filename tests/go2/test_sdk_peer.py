@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import cv2
+import httpx
 import numpy as np
 import pytest
 import pytest_asyncio
@@ -167,3 +168,13 @@ async def test_channel_subscriber_reads_sportmodestate_and_lowstate(
     assert low["last"]["power_v"] == pytest.approx(31.2)
     assert len(low["last"]["motor_state"]) == 20
     assert low["last"]["imu_state"]["rpy"][:2] == [0.0, 0.0]
+
+
+async def test_the_referee_answers_on_http(
+    course: Go2CourseEmulator,
+) -> None:
+    async with httpx.AsyncClient() as client:
+        verdict = (await client.get(course.referee_url, timeout=5.0)).json()
+    assert verdict["course"] == COURSE and verdict["seed"] == SEED
+    assert verdict["reached"] is False and verdict["distance_m"] > verdict["radius_m"]
+    assert verdict["sim_seconds"] > 0
