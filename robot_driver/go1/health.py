@@ -8,32 +8,13 @@ runs in this process or its own. Judging the figures against thresholds is the s
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
-from typing import Any
 
 from robot_driver.go1.codec import Bms, HighState, Mode
 from robot_driver.go1.link import LinkHealth
+from robot_driver.link.figures import RobotFigures
 
-
-@dataclass(frozen=True, slots=True)
-class Go1Figures:
-    """One reading of a Go1's health; None where no HighState has arrived yet."""
-
-    #: the driver is connected and the newest state is younger than the state timeout
-    link_up: bool
-    command_rate_hz: float
-    state_rate_hz: float
-    state_age: float | None
-    battery_soc: int | None
-    battery_voltage: float | None
-    battery_current_a: float | None
-    roll_deg: float | None
-    pitch_deg: float | None
-    mode: int | None
-    mode_name: str | None
-
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
+#: A Go1's figures are every robot's (robot_driver/link/figures.py).
+Go1Figures = RobotFigures
 
 
 def battery_voltage(bms: Bms) -> float:

@@ -14,7 +14,7 @@ where the guard acts. The thresholds are `HealthSettings`.
 - camera: red with no camera, a failed one, no frame, or a frame older than camera_max_age_s;
   amber under camera_min_fps.
 - depth: red when frames are colour only and the method needs depth (depth_methods); amber
-  when colour only and not needed.
+  when colour only and not needed (with why, for a robot that has no depth: the Go2's head).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from robot_driver.cameras.base import CameraStats
-from robot_driver.go1.health import Go1Figures
+from robot_driver.link.figures import RobotFigures
 from server.health.settings import HealthSettings
 
 
@@ -56,7 +56,7 @@ def worst(checks: list[Check]) -> Status:
     return max((c.status for c in checks), key=SEVERITY.__getitem__, default=Status.OK)
 
 
-def link_check(fig: Go1Figures | None, error: str | None, state_timeout: float) -> Check:
+def link_check(fig: RobotFigures | None, error: str | None, state_timeout: float) -> Check:
     if error is not None:
         return Check("link", Status.FAIL, f"down: {error}")
     if fig is None or fig.state_age is None:
@@ -85,7 +85,7 @@ def estop_check(estopped: bool) -> Check:
     return Check("estop", Status.OK, "not in damping")
 
 
-def battery_check(fig: Go1Figures | None, s: HealthSettings, in_trial: bool) -> Check:
+def battery_check(fig: RobotFigures | None, s: HealthSettings, in_trial: bool) -> Check:
     if fig is None or fig.battery_soc is None:
         return Check("battery", Status.UNKNOWN, "no reading")
     soc = fig.battery_soc
@@ -103,7 +103,7 @@ def battery_check(fig: Go1Figures | None, s: HealthSettings, in_trial: bool) -> 
     return Check("battery", Status.OK, f"{soc} %{volts}")
 
 
-def level_check(fig: Go1Figures | None, s: HealthSettings, in_trial: bool) -> Check:
+def level_check(fig: RobotFigures | None, s: HealthSettings, in_trial: bool) -> Check:
     if fig is None or fig.roll_deg is None or fig.pitch_deg is None:
         return Check("level", Status.UNKNOWN, "no reading")
     tilt = max(abs(fig.roll_deg), abs(fig.pitch_deg))
@@ -139,19 +139,22 @@ def camera_check(
     return Check("camera", Status.OK, text)
 
 
-def depth_check(cam: CameraStats | None, method: str | None, s: HealthSettings) -> Check:
+def depth_check(
+    cam: CameraStats | None, method: str | None, s: HealthSettings, note: str | None = None
+) -> Check:
     needed = method is not None and method in s.depth_methods
     if cam is None or cam.depth is None:
         return Check("depth", Status.UNKNOWN, "no frame yet")
     if cam.depth:
         return Check("depth", Status.OK, "colour + depth")
+    why = f" ({note})" if note else ""
     if needed:
-        return Check("depth", Status.FAIL, f"colour only; method {method} needs depth")
-    return Check("depth", Status.WARN, "colour only")
+        return Check("depth", Status.FAIL, f"colour only{why}; method {method} needs depth")
+    return Check("depth", Status.WARN, f"colour only{why}")
 
 
 def go1_checks(
-    fig: Go1Figures | None,
+    fig: RobotFigures | None,
     cam: CameraStats | None,
     *,
     settings: HealthSettings,
@@ -162,8 +165,9 @@ def go1_checks(
     link_error: str | None = None,
     camera_error: str | None = None,
     estopped: bool = False,
+    colour_only_note: str | None = None,
 ) -> list[Check]:
-    """Every check of a Go1 with its camera, in the panel's order."""
+    """Every check of a robot with its camera, in the panel's order."""
     checks = [
         link_check(fig, link_error, state_timeout),
         estop_check(estopped),
@@ -172,7 +176,7 @@ def go1_checks(
         camera_check(cam, camera_configured, camera_error, settings),
     ]
     if camera_configured and camera_error is None:
-        checks.append(depth_check(cam, method, settings))
+        checks.append(depth_check(cam, method, settings, colour_only_note))
     return checks
 
 

@@ -15,7 +15,7 @@ import logging
 from collections.abc import Callable
 from typing import Any
 
-from robot_driver.go1.robot import Go1Robot
+from robot_driver.link.robot import LinkedRobot
 from server.events import EventBus, RobotAlertEvent
 from server.health.reading import read
 from server.health.settings import HealthSettings
@@ -32,7 +32,7 @@ class TrialGuard:
     def __init__(
         self,
         runner: EpisodeRunner,
-        robot: Go1Robot,
+        robot: LinkedRobot,
         settings: HealthSettings,
         bus: EventBus,
         on_alert: Callable[[dict[str, Any]], None],

@@ -29,7 +29,7 @@ from typing import Any
 
 from prometheus_client import CollectorRegistry
 
-from robot_driver.go1.robot import Go1Robot
+from robot_driver.link.robot import LinkedRobot
 from robot_driver.robot import Robot
 from server.backends import BackendEntry, BackendRegistry, BackendSpec
 from server.health.checks import Check, Status, blockers, worst
@@ -218,7 +218,7 @@ class HealthMonitor:
             if use is not None:
                 await self._close_probe(name)
                 episode_id, robot = use
-                reading = read(robot) if isinstance(robot, Go1Robot) else None
+                reading = read(robot) if isinstance(robot, LinkedRobot) else None
                 self._seen[name] = _Seen("episode", episode_id, reading)
             elif name in self._suspended:
                 await self._close_probe(name)
@@ -236,7 +236,7 @@ class HealthMonitor:
         name = entry.name
         robot = self._probes.get(name)
         if robot is not None:
-            assert isinstance(robot, Go1Robot)
+            assert isinstance(robot, LinkedRobot)
             reading = read(robot)
             if reading.link_error or reading.camera_error:
                 await self._close_probe(name)
@@ -259,7 +259,7 @@ class HealthMonitor:
                 await built.close()
             self._retry_at[name] = float("inf")
             return _Seen("idle")
-        assert isinstance(built, Go1Robot)
+        assert isinstance(built, LinkedRobot)
         reading = await open_and_read(built, self.health)
         if reading.link_error or reading.camera_error:
             with contextlib.suppress(Exception):

@@ -1,8 +1,8 @@
 """Reading a robot's health, and the pre-flight that opens a robot and judges it.
 
-Only `Go1Robot` (the `go1` and `emulator` backends) has a health view: its link through
-`Go1Link.health()` and `Go1Link.state`, its camera through `Camera.stats()`. Other robots
-(the sim, test fakes) have no pre-flight.
+Only a robot on a link (`LinkedRobot`: the `go1`, `emulator`, `go2` and `go2-emulator`
+backends) has a health view: its link through `LinkedRobot.figures()`, its camera through
+`Camera.stats()`. Other robots (the sim, test fakes) have no pre-flight.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 from robot_driver.cameras.base import CameraStats
 from robot_driver.errors import RobotError
-from robot_driver.go1.health import Go1Figures, go1_figures
-from robot_driver.go1.robot import Go1Robot
+from robot_driver.link.figures import RobotFigures
+from robot_driver.link.robot import LinkedRobot
 from robot_driver.robot import Robot
 from server.errors import ConflictError
 from server.health.checks import Check, blockers, go1_checks
@@ -24,9 +24,9 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True, slots=True)
 class Reading:
-    """One look at a Go1 and its camera, with the errors met while opening them."""
+    """One look at a robot and its camera, with the errors met while opening them."""
 
-    figures: Go1Figures | None
+    figures: RobotFigures | None
     camera: CameraStats | None
     camera_configured: bool
     state_timeout: float
@@ -34,6 +34,8 @@ class Reading:
     camera_error: str | None = None
     #: the driver is in damping (its own e-stop, or one the link process kept from before)
     estopped: bool = False
+    #: why the camera gives colour only, when that is the robot's nature (the Go2's head)
+    colour_only_note: str | None = None
 
     def checks(self, settings: HealthSettings, method: str | None, in_trial: bool) -> list[Check]:
         return go1_checks(
@@ -47,6 +49,7 @@ class Reading:
             link_error=self.link_error,
             camera_error=self.camera_error,
             estopped=self.estopped,
+            colour_only_note=self.colour_only_note,
         )
 
 
@@ -60,18 +63,17 @@ class PreflightError(ConflictError):
 
 
 def has_health(robot: Robot) -> bool:
-    return isinstance(robot, Go1Robot)
+    return isinstance(robot, LinkedRobot)
 
 
 def read(
-    robot: Go1Robot, link_error: str | None = None, camera_error: str | None = None
+    robot: LinkedRobot, link_error: str | None = None, camera_error: str | None = None
 ) -> Reading:
     """The robot's figures now (no I/O: the link and the camera keep their newest values)."""
     driver = robot.driver
     figures = None
     if link_error is None:
-        link = driver.link
-        figures = go1_figures(link.health(), link.state, driver.settings.state_timeout)
+        figures = robot.figures()
         if not driver.connected:
             figures = None
             link_error = "not connected"
@@ -83,17 +85,18 @@ def read(
         figures=figures,
         camera=stats,
         camera_configured=camera is not None,
-        state_timeout=driver.settings.state_timeout,
+        state_timeout=robot.state_timeout,
         link_error=link_error,
         camera_error=camera_error,
         estopped=driver.connected and driver.estopped,
+        colour_only_note=robot.colour_only_note,
     )
 
 
-async def open_and_read(robot: Go1Robot, settings: HealthSettings) -> Reading:
+async def open_and_read(robot: LinkedRobot, settings: HealthSettings) -> Reading:
     """Connect the link and start the camera (each failure kept, not raised), then read.
 
-    Waits for the first HighState (the driver's connect) and for the camera's first frame, so
+    Waits for the first state (the driver's connect) and for the camera's first frame, so
     battery, posture and depth are known when it returns.
     """
     link_error = camera_error = None
@@ -119,7 +122,7 @@ async def preflight(
 
     On success the robot stays connected: the episode's `connect()` then finds it open.
     """
-    if not isinstance(robot, Go1Robot):
+    if not isinstance(robot, LinkedRobot):
         return []
     reading = await open_and_read(robot, settings)
     checks = reading.checks(settings, method, in_trial=False)
