@@ -25,6 +25,7 @@ from pydantic_settings import (
 
 from planner.clients.providers import PROVIDERS
 from robot_driver.go1.settings import Go1Settings
+from robot_driver.go2.settings import Go2Settings
 from server.health.settings import HealthSettings
 
 CONFIG_ENV = "VLMPC_CONFIG"
@@ -221,6 +222,24 @@ class CameraSettings(BaseModel):
     )
 
 
+class Go2EmulatorSettings(BaseModel):
+    """Where the go2-emulator backend finds `vlmpc go2 emulate` (the Go2 driver's settings
+    otherwise: `go2`)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    domain: int = Field(
+        default=42, ge=0, le=232, description="The emulator's DDS domain (`--domain`), on lo."
+    )
+    referee_url: str = Field(
+        default="http://127.0.0.1:8091/referee",
+        description="The course emulator's referee (`--http-port`); never shown to a planner.",
+    )
+    videohub_fps: float = Field(
+        default=15.0, gt=0, le=60, description="Most GetImageSample requests per second."
+    )
+
+
 class CourseSettings(BaseModel):
     """Course files offered besides the shipped ones (`server.courses`)."""
 
@@ -287,6 +306,8 @@ class Settings(BaseSettings):
     defaults: DefaultSettings = DefaultSettings()
     models: ModelSettings = ModelSettings()
     go1: Go1Settings = Go1Settings()
+    go2: Go2Settings = Go2Settings()
+    go2_emulator: Go2EmulatorSettings = Go2EmulatorSettings()
     camera: CameraSettings = CameraSettings()
     health: HealthSettings = HealthSettings()
     courses: CourseSettings = CourseSettings()

@@ -1,6 +1,7 @@
-"""Robot backends (sim, go1, emulator) by name, built from config.
+"""Robot backends (sim, go1, emulator, go2, go2-emulator) by name, built from config.
 
-`registry` holds the names; each backend's module (`sim`, `go1`, `emulator`) holds its entry
+`registry` holds the names; each backend's module (`sim`, `go1`, `emulator`, `go2`,
+`go2_emulator`) holds its entry
 beside its builder; `cameras` is the Go1 head-camera table. The real backends' packages are
 imported only when used, so the service starts without MuJoCo or a network.
 """

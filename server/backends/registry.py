@@ -6,6 +6,8 @@ from __future__ import annotations
 from robot_driver.robot import Robot
 from server.backends.emulator import emulator_entry
 from server.backends.go1 import go1_entry
+from server.backends.go2 import go2_entry
+from server.backends.go2_emulator import go2_emulator_entry
 from server.backends.sim import sim_entry
 from server.backends.spec import BackendEntry, BackendSpec
 from server.errors import BadRequestError
@@ -56,6 +58,12 @@ def default_backends(settings: Settings | None = None) -> BackendRegistry:
     """The shipped backends; each imports its package only when asked. With `settings` the
     sim offers the configured course folders and files too (`server.courses`)."""
     registry = BackendRegistry()
-    for entry in (sim_entry(settings), go1_entry(), emulator_entry()):
+    for entry in (
+        sim_entry(settings),
+        go1_entry(),
+        emulator_entry(),
+        go2_entry(),
+        go2_emulator_entry(),
+    ):
         registry.register(entry)
     return registry

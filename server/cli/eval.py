@@ -74,8 +74,9 @@ def eval_sweep(
     data_dir: Path = typer.Option(None, "--data-dir", help="Database and frames folder."),
     backend: str = typer.Option(
         "sim",
-        help="sim (MuJoCo headless) or emulator (a course emulator per worker: the real "
-        "driver, UDP and camera path in real time, scored by the emulator's referee).",
+        help="sim (MuJoCo headless), emulator (a course emulator per worker: the real "
+        "driver, UDP and camera path in real time, scored by the emulator's referee) or "
+        "go2-emulator (the same through the Go2 driver, DDS and videohub; skill table go2).",
     ),
     record_replies: Path = typer.Option(
         None, "--record-replies", help="Store every model reply in DIR (a reply cache)."

@@ -25,6 +25,7 @@ from server.db.engine import make_engine, make_sessionmaker
 from server.db.frames import FrameStore
 from server.errors import ServiceError
 from server.eval.emulated import EmulatorSlot
+from server.eval.emulated_go2 import Go2EmulatorSlot
 from server.eval.plan import Trial, TrialOutcome
 from server.events import EventBus
 from server.planners import default_planners
@@ -57,6 +58,7 @@ class TrialRuntime:
             default_planners(),
         )
         self._slot: EmulatorSlot | None = None
+        self._go2_slot: Go2EmulatorSlot | None = None
 
     async def __aenter__(self) -> Self:
         return self
@@ -68,6 +70,8 @@ class TrialRuntime:
         tb: TracebackType | None,
     ) -> None:
         await self.manager.shutdown()
+        if self._go2_slot is not None:
+            self._go2_slot.close()
         self.bus.close()
         await self._engine.dispose()
 
@@ -77,6 +81,12 @@ class TrialRuntime:
         """Run one trial to its end; a request the service refuses becomes an error outcome."""
         if trial.backend == "emulator":
             async with self._emulators().running(trial) as settings:
+                self.manager.settings = settings
+                return await self._run(trial, on_started)
+        if trial.backend == "go2-emulator":
+            if self._go2_slot is None:
+                self._go2_slot = Go2EmulatorSlot(self.settings)
+            async with self._go2_slot.running(trial) as settings:
                 self.manager.settings = settings
                 return await self._run(trial, on_started)
         return await self._run(trial, on_started)

@@ -28,8 +28,9 @@ from server.eval.results import TrialRecord, existing_states, load_records, open
 from server.settings import Settings
 
 STALE_REASON = "interrupted: the sweep running it was interrupted"
-#: sim: MuJoCo headless; emulator: a course emulator per worker, the real driver/UDP/camera path
-EVAL_BACKENDS = ("sim", "emulator")
+#: sim: MuJoCo headless; emulator: a course emulator per worker, the real driver/UDP/camera path;
+#: go2-emulator: a Go2 course emulator per worker, the real Go2 driver/link/DDS/videohub path
+EVAL_BACKENDS = ("sim", "emulator", "go2-emulator")
 
 
 @dataclass(slots=True)

@@ -117,9 +117,13 @@ class RefereeClient:
         return bool(response.json().get("reached"))
 
 
+#: Backends that drive a real robot: their episodes end as a success only by the operator.
+REAL_ROBOTS = ("go1", "go2")
+
+
 def effective_mode(requested: str, backend: str) -> SuccessMode:
-    """A real Go1's episodes end as a success only by the operator."""
-    if backend == "go1":
+    """A real robot's episodes end as a success only by the operator."""
+    if backend in REAL_ROBOTS:
         return "operator"
     if requested not in SUCCESS_MODES:
         raise BadRequestError(
@@ -130,11 +134,13 @@ def effective_mode(requested: str, backend: str) -> SuccessMode:
 
 
 def goal_hook_for(mode: SuccessMode, backend: str, settings: Settings) -> GoalHook:
-    """The hook for one episode: the emulator's referee is its course emulator's `/referee`."""
+    """The hook for one episode: an emulator's referee is its course emulator's `/referee`."""
     referee = None
     if backend == "emulator" and mode == "referee":
         parts = urllib.parse.urlsplit(settings.camera.emulator_url)
         referee = RefereeClient(f"{parts.scheme}://{parts.netloc}/referee")
+    elif backend == "go2-emulator" and mode == "referee":
+        referee = RefereeClient(settings.go2_emulator.referee_url)
     return GoalHook(mode, referee=referee)
 
 

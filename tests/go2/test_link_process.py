@@ -1,0 +1,177 @@
+"""The Go2's link process, each side killed under the other (real processes, real DDS on lo).
+
+- kill -9 of the service during a Walk: the emulator gets StopMove (then zero Move) within
+  100 ms, from the link process on its own.
+- kill -9 of the link process during a skill: the skill ends at once with the reason, and the
+  fault listeners hear of it.
+- one controller per robot: a second service is refused; a watch-only observer gets states and
+  may send nothing.
+
+The service side of the first test is this module run as a program (`main()` below).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import signal
+import sys
+import time
+from collections.abc import AsyncIterator, Iterator
+from pathlib import Path
+
+import pytest
+import pytest_asyncio
+
+from robot_driver.errors import LinkBusyError, LinkLostError, NotConnectedError, RobotError
+from robot_driver.go2.driver import Go2Driver
+from robot_driver.go2.emulator import Go2Emulator, ReceivedRequest
+from robot_driver.go2.idl import SportApi
+from robot_driver.go2.link import Go2Link
+from robot_driver.go2.settings import Go2Settings
+from tests.go2.dds_domains import free_domain
+from vlmpc_types import Gait, Magnitude, Skill, SkillCommand
+
+#: robot_driver/go2/dds.py's reader listener can run once more while the emulator's node is
+#: being deleted, and Cyclone then hands it None ('NoneType' object has no attribute 'take'):
+#: a teardown race in the emulator's file, reported to its owner, not this test's subject.
+pytestmark = pytest.mark.filterwarnings(
+    "ignore:Exception ignored on calling ctypes callback function:"
+    "pytest.PytestUnraisableExceptionWarning"
+)
+
+ROOT = Path(__file__).parents[2]
+#: The issue's bound for zero velocity after the service dies.
+STOP = 0.1
+#: Scheduling allowance on a loaded 2-core box, as the Go1's test (tests/faults): the emulator's
+#: own loop (this process) timestamps the request when it runs.
+SCHEDULING = 0.025
+START_TIMEOUT = 30.0
+
+
+def walk(seconds: float, vx: float = 0.4) -> SkillCommand:
+    return SkillCommand(
+        skill=Skill.WALK,
+        magnitude=Magnitude.SMALL,
+        vx=vx,
+        vy=0.0,
+        yaw_speed=0.0,
+        gait=Gait.TROT,
+        body_height=0.0,
+        duration=seconds,
+    )
+
+
+def settings_for(domain: int, tmp: Path) -> Go2Settings:
+    return Go2Settings(
+        domain=domain, interface="lo", link_socket=str(tmp / "go2.sock"), link_linger=0.5
+    )
+
+
+def is_move(vx: float) -> object:
+    def check(r: ReceivedRequest) -> bool:
+        return r.api_id == SportApi.MOVE and json.loads(r.parameter)["x"] == vx
+
+    return check
+
+
+@pytest.fixture
+def domain() -> Iterator[int]:
+    with free_domain() as d:
+        yield d
+
+
+@pytest_asyncio.fixture
+async def emulator(domain: int) -> AsyncIterator[Go2Emulator]:
+    async with Go2Emulator(domain) as emu:
+        yield emu
+
+
+async def test_kill_9_of_the_service_during_a_walk_stops_the_robot(
+    emulator: Go2Emulator, domain: int, tmp_path: Path
+) -> None:
+    service = await asyncio.create_subprocess_exec(
+        sys.executable,
+        "-m",
+        "tests.go2.test_link_process",
+        json.dumps(settings_for(domain, tmp_path).model_dump(mode="json")),
+        cwd=ROOT,
+        stdout=asyncio.subprocess.PIPE,
+    )
+    assert service.stdout is not None
+    try:
+        line = await asyncio.wait_for(service.stdout.readline(), START_TIMEOUT)
+        link_pid = json.loads(line)["link_pid"]
+        await emulator.wait_for_request(is_move(0.4), 5.0)  # walking
+        stopped = asyncio.ensure_future(
+            emulator.wait_for_request(lambda r: r.api_id == SportApi.STOP_MOVE, 5.0)
+        )
+        zero = asyncio.ensure_future(emulator.wait_for_request(is_move(0.0), 5.0))
+        killed_at = asyncio.get_running_loop().time()
+        service.kill()
+        stop, first_zero = await stopped, await zero
+    finally:
+        if service.returncode is None:
+            service.kill()
+        await service.wait()
+    assert stop.at - killed_at < STOP + SCHEDULING, stop.at - killed_at
+    assert first_zero.at >= stop.at  # StopMove first, then zero Move streamed
+    assert os.kill(link_pid, 0) is None  # the link outlives the service
+    os.kill(link_pid, signal.SIGTERM)
+
+
+async def test_kill_9_of_the_link_ends_the_skill_with_the_reason(
+    emulator: Go2Emulator, domain: int, tmp_path: Path
+) -> None:
+    faults: list[RobotError] = []
+    async with Go2Driver(settings_for(domain, tmp_path)) as driver:
+        driver.add_fault_listener(faults.append)
+        skill = asyncio.create_task(driver.execute(walk(10.0)))
+        await emulator.wait_for_request(is_move(0.4), 5.0)
+        pid = driver.link.pid
+        assert pid is not None
+        t0 = time.monotonic()
+        os.kill(pid, signal.SIGKILL)
+        with pytest.raises(
+            LinkLostError, match=r"died \(killed by signal 9\).*may still be moving"
+        ):
+            await asyncio.wait_for(skill, 5.0)
+        noticed = time.monotonic() - t0
+    assert noticed < 0.5, noticed
+    assert len(faults) == 1 and isinstance(faults[0], LinkLostError)
+
+
+async def test_one_controller_and_watch_only_observers(
+    emulator: Go2Emulator, domain: int, tmp_path: Path
+) -> None:
+    settings = settings_for(domain, tmp_path)
+    async with Go2Driver(settings) as driver:
+        second = Go2Link(settings)
+        with pytest.raises(LinkBusyError, match="held by another live service"):
+            await second.open()
+        observer = Go2Link(settings)
+        await observer.open(observe=True)
+        try:
+            state = await observer.wait_state(2.0)
+            assert state.soc is not None and state.mode >= 0
+            with pytest.raises(NotConnectedError):
+                await observer.call("StandUp")
+            with pytest.raises(NotConnectedError):
+                observer.clear_motion()
+            assert driver.connected
+        finally:
+            await observer.close()
+
+
+async def _serve(settings: Go2Settings) -> None:
+    """The service side: connect, start a long Walk, say so, wait to be killed."""
+    driver = Go2Driver(settings)
+    await driver.connect()
+    skill = asyncio.create_task(driver.execute(walk(20.0)))
+    print(json.dumps({"link_pid": driver.link.pid}), flush=True)
+    await skill
+
+
+if __name__ == "__main__":
+    asyncio.run(_serve(Go2Settings.model_validate_json(sys.argv[1])))
