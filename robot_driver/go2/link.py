@@ -60,7 +60,7 @@ class Go2Link(LinkClient[Go2State, Go2LinkHealth]):
 
     label = "Go2"
     module = MODULE
-    hint = "vlmpc go2 link"
+    hint = "python -m robot_driver.go2.link_process --socket PATH --settings-json JSON"
     _settings: Go2Settings
 
     def __init__(self, settings: Go2Settings, *args: Any, **kwargs: Any) -> None:

@@ -19,11 +19,14 @@ from robot_driver.go2.emulator import (
     STATE_HZ,
     Go2Emulator,
 )
+from robot_driver.go2.settings import Go2Settings
 
 if TYPE_CHECKING:
     from robot_driver.go2.emulator_course import Go2CourseEmulator
 
-go2_app = typer.Typer(help="Unitree Go2: the emulator on loopback (DDS).", no_args_is_help=True)
+go2_app = typer.Typer(
+    help="Unitree Go2: the emulator on loopback (DDS), the link's status.", no_args_is_help=True
+)
 
 #: How often `emulate` prints the emulated pose.
 REPORT_PERIOD = 1.0
@@ -156,3 +159,49 @@ def emulate(
         emulator = course_emulator.emulator
     with contextlib.suppress(KeyboardInterrupt):
         asyncio.run(_emulate(emulator, quiet, course_emulator))
+
+
+async def _status(settings: Go2Settings, seconds: float) -> None:
+    from robot_driver.go2.driver import pose_of
+    from robot_driver.go2.health import mode_name
+    from robot_driver.go2.link import Go2Link
+
+    link = Go2Link(settings)
+    await link.open(observe=True)
+    try:
+        await link.wait_state(settings.connect_timeout)
+        await asyncio.sleep(seconds)  # listen this long for the rates
+        health = link.health()
+        state = link.state
+    finally:
+        await link.close()
+    typer.echo(f"Go2 in DDS domain {settings.domain} on {settings.interface}: answering")
+    typer.echo(f"  link process       pid {link.pid} on {link.socket_path}")
+    for name, value in health.as_dict().items():
+        typer.echo(f"  {name:18} {value}")
+    if state is not None:
+        pose = pose_of(state)
+        typer.echo(f"  pose               x {pose.x:+.3f} y {pose.y:+.3f} yaw {pose.yaw:+.3f}")
+        typer.echo(f"  mode / gait        {mode_name(state.mode)} / {state.gait_type}")
+        typer.echo(f"  battery            {state.soc} % · {state.voltage} V")
+        typer.echo(f"  roll / pitch       {state.rpy[0]:+.3f} / {state.rpy[1]:+.3f} rad")
+        typer.echo("  camera             colour only (no head depth): offline-rgb")
+
+
+@go2_app.command("status")
+def status(
+    domain: int = typer.Option(0, help="DDS domain (the robot: 0; the emulator: 42)"),
+    interface: str = typer.Option("eth0", help="network interface (the emulator: lo)"),
+    seconds: float = typer.Option(2.0, help="how long to listen"),
+) -> None:
+    """Watch the Go2's link process without taking control (starting one if none runs; it
+    streams zero Move while idle) and print link health, odometry, mode and battery. Works
+    next to a running service."""
+    from robot_driver.errors import LinkLostError
+
+    settings = Go2Settings(domain=domain, interface=interface)
+    try:
+        asyncio.run(_status(settings, seconds))
+    except LinkLostError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(1) from exc
