@@ -10,7 +10,11 @@ second episode publishing frames to 10 WebSocket viewers (another process) and a
 to two OpenCV readers. Prints p50/p99/max per path, then one JSON object on the last line.
 Never fails on timing.
 
-    .venv/bin/python bench/stop_e2e.py [--stops 50] [--viewers 10]
+`--robot go2`: the same through the Go2 path — Go2Robot, its link process, DDS on lo, a
+kinematic Go2 emulator in its own process (`go2_stop_probe.py`); the first StopMove or zero
+Move at the emulator ends the measurement (the JSON gains `"robot": "go2"`).
+
+    .venv/bin/python bench/stop_e2e.py [--stops 50] [--viewers 10] [--robot go1|go2]
 """
 
 from __future__ import annotations
@@ -65,10 +69,12 @@ class StopClient:
             self.proc.stdout.close()
 
 
-async def one_stop(server: Any, emu: EmulatorProcess, client: StopClient, path: str) -> float | str:
+async def one_stop(
+    server: Any, emu: EmulatorProcess, client: StopClient, path: str, backend: str = "go1emu"
+) -> float | str:
     """Seconds from the operator's stop to the emulator's first zero-velocity packet (< 0:
     a watchdog had stopped the robot first), or why the episode did not end stopped."""
-    created = await server.create(backend="go1emu", method="scripted")
+    created = await server.create(backend=backend, method="scripted")
     episode = str(created["id"])
     await emu.walking()
     if path == "ws":
@@ -85,10 +91,19 @@ async def one_stop(server: Any, emu: EmulatorProcess, client: StopClient, path: 
     return at - float(sent)
 
 
-async def run(stops: int, viewers: int) -> dict[str, Any]:
-    emu = EmulatorProcess()
-    lab = Go1Lab(script=[walk(Magnitude.LARGE)])
-    lab.emulator = SimpleNamespace(address=("127.0.0.1", emu.port))  # type: ignore[assignment]
+async def run(stops: int, viewers: int, robot: str = "go1") -> dict[str, Any]:
+    lab: Any
+    if robot == "go2":
+        from bench.go2_lab import Go2Lab, Go2ProbeProcess
+
+        emu: EmulatorProcess = Go2ProbeProcess()
+        lab = Go2Lab(script=[walk(Magnitude.LARGE)], domain=emu.domain)  # type: ignore[attr-defined]
+        backend = "go2emu"
+    else:
+        emu = EmulatorProcess()
+        lab = Go1Lab(script=[walk(Magnitude.LARGE)])
+        lab.emulator = SimpleNamespace(address=("127.0.0.1", emu.port))
+        backend = "go1emu"
     results: dict[str, list[float]] = {"rest": [], "ws": []}
     preempted = {"rest": 0, "ws": 0}
     failed: list[str] = []
@@ -96,7 +111,7 @@ async def run(stops: int, viewers: int) -> dict[str, Any]:
         with tempfile.TemporaryDirectory() as tmp:
             # The production watchdog times (the test rig's are looser), one link for all.
             lab.link = {
-                "heartbeat_timeout": 0.1,
+                "heartbeat_timeout": 0.1 if robot == "go1" else 0.08,
                 "state_timeout": 0.3,
                 "link_socket": str(Path(tmp) / "link.sock"),
                 "link_linger": 5.0,
@@ -107,7 +122,7 @@ async def run(stops: int, viewers: int) -> dict[str, Any]:
                 try:
                     for i in range(2 * stops):
                         path = "rest" if i % 2 == 0 else "ws"
-                        latency = await one_stop(server, emu, client, path)
+                        latency = await one_stop(server, emu, client, path, backend)
                         if isinstance(latency, str):
                             failed.append(latency)
                         elif latency < 0:
@@ -119,6 +134,7 @@ async def run(stops: int, viewers: int) -> dict[str, Any]:
     finally:
         emu.close()
     return {
+        "robot": robot,
         "stops_per_path": stops,
         "rest": percentiles(results["rest"]),
         "websocket": percentiles(results["ws"]),
@@ -134,8 +150,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stops", type=int, default=50, help="stops per path (REST, WebSocket)")
     parser.add_argument("--viewers", type=int, default=10)
+    parser.add_argument("--robot", choices=("go1", "go2"), default="go1")
     args = parser.parse_args()
-    figures = asyncio.run(run(args.stops, args.viewers))
+    figures = asyncio.run(run(args.stops, args.viewers, args.robot))
     for key, label in (("rest", "REST POST .../stop"), ("websocket", "WebSocket stop")):
         f = figures[key]
         print(

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from robot_driver.go2.settings import Go2Settings
 from server.backends import default_backends
 from server.errors import BadRequestError
 from server.eval.plan import Arm, Trial
@@ -54,7 +55,8 @@ async def test_an_episode_on_go2_emulator_reaches_the_toy(
 ) -> None:
     (tmp_path / "go2-open.toml").write_text(OPEN_FLOOR)
     monkeypatch.chdir(tmp_path)  # an episode's course name is short: the file, relative
-    settings = Settings(data_dir=tmp_path / "data")
+    loose = Go2Settings(heartbeat_timeout=1.0, state_timeout=0.8, connect_timeout=10.0)
+    settings = Settings(data_dir=tmp_path / "data", go2=loose)
     trial = Trial("go2-open.toml", Arm("offline-rgb"), 0, 1, 20.0, backend="go2-emulator")
     from server.eval.sweep import ensure_database
 

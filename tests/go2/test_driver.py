@@ -30,9 +30,8 @@ from robot_driver.go2.driver import EstopActiveError, Go2Driver
 from robot_driver.go2.emulator import Go2Emulator
 from robot_driver.go2.emulator_sport import SportMode
 from robot_driver.go2.idl import SportApi
-from robot_driver.go2.settings import Go2Settings
 from tests.go2.dds_domains import free_domain
-from tests.go2.test_link_process import is_move, walk
+from tests.go2.test_link_process import LOOSE, is_move, settings_for, walk
 
 pytestmark = pytest.mark.filterwarnings(
     "ignore:Exception ignored on calling ctypes callback function:"
@@ -57,10 +56,7 @@ async def emulator(domain: int) -> AsyncIterator[Go2Emulator]:
 
 @pytest_asyncio.fixture
 async def driver(emulator: Go2Emulator, domain: int, tmp_path: Path) -> AsyncIterator[Go2Driver]:
-    settings = Go2Settings(
-        domain=domain, interface="lo", link_socket=str(tmp_path / "go2.sock"), link_linger=0.5
-    )
-    async with Go2Driver(settings) as d:
+    async with Go2Driver(settings_for(domain, tmp_path, **LOOSE)) as d:
         yield d
 
 

@@ -63,9 +63,18 @@ def walk(seconds: float, vx: float = 0.4) -> SkillCommand:
     )
 
 
-def settings_for(domain: int, tmp: Path) -> Go2Settings:
+#: As tests/go1's loopback settings: a loaded 2-core box can stall an event loop for hundreds
+#: of ms, so tests other than the heartbeat's own keep loose watchdog times.
+LOOSE = {"heartbeat_timeout": 1.0, "state_timeout": 0.8, "connect_timeout": 10.0}
+
+
+def settings_for(domain: int, tmp: Path, **overrides: float) -> Go2Settings:
     return Go2Settings(
-        domain=domain, interface="lo", link_socket=str(tmp / "go2.sock"), link_linger=0.5
+        domain=domain,
+        interface="lo",
+        link_socket=str(tmp / "go2.sock"),
+        link_linger=0.5,
+        **overrides,
     )
 
 
@@ -95,7 +104,8 @@ async def test_kill_9_of_the_service_during_a_walk_stops_the_robot(
         sys.executable,
         "-m",
         "tests.go2.test_link_process",
-        json.dumps(settings_for(domain, tmp_path).model_dump(mode="json")),
+        # the production heartbeat timeout (0.08 s): it is what this test is about
+        json.dumps(settings_for(domain, tmp_path, connect_timeout=10.0).model_dump(mode="json")),
         cwd=ROOT,
         stdout=asyncio.subprocess.PIPE,
     )
@@ -125,7 +135,7 @@ async def test_kill_9_of_the_link_ends_the_skill_with_the_reason(
     emulator: Go2Emulator, domain: int, tmp_path: Path
 ) -> None:
     faults: list[RobotError] = []
-    async with Go2Driver(settings_for(domain, tmp_path)) as driver:
+    async with Go2Driver(settings_for(domain, tmp_path, **LOOSE)) as driver:
         driver.add_fault_listener(faults.append)
         skill = asyncio.create_task(driver.execute(walk(10.0)))
         await emulator.wait_for_request(is_move(0.4), 5.0)
@@ -145,7 +155,7 @@ async def test_kill_9_of_the_link_ends_the_skill_with_the_reason(
 async def test_one_controller_and_watch_only_observers(
     emulator: Go2Emulator, domain: int, tmp_path: Path
 ) -> None:
-    settings = settings_for(domain, tmp_path)
+    settings = settings_for(domain, tmp_path, **LOOSE)
     async with Go2Driver(settings) as driver:
         second = Go2Link(settings)
         with pytest.raises(LinkBusyError, match="held by another live service"):
