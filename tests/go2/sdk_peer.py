@@ -5,7 +5,8 @@ runs here, in a process of its own, and takes one JSON command per line on stdin
 one JSON line each on stdout. The SDK prints to stdout itself; its prints go to stderr so they
 cannot corrupt the answers. Commands:
 
-- `{"op": "call", "name": "StandUp"}`: `SportClient().<name>()`, answers `{"code": c}`
+- `{"op": "call", "name": "SpeedLevel", "args": [1]}`: `SportClient().<name>(*args)`, answers
+  `{"code": what it returned}` (a code; `[code, value]` for a getter)
 - `{"op": "move", "x": .., "y": .., "z": .., "seconds": s, "hz": r}`: `SportClient().Move`
   streamed at r Hz for s seconds (as a client holds a skill), answers the codes and the wall
   time of the last Move
@@ -56,8 +57,8 @@ class Peer:
         self.samples: dict[str, list[Any]] = {}
         self.arrived = threading.Condition()
 
-    def call(self, name: str) -> dict[str, Any]:
-        return {"code": getattr(self.sport, name)()}
+    def call(self, name: str, args: list[Any] | None = None) -> dict[str, Any]:
+        return {"code": getattr(self.sport, name)(*(args or []))}
 
     def move(self, x: float, y: float, z: float, seconds: float, hz: float) -> dict[str, Any]:
         codes, last = [], 0.0

@@ -105,6 +105,18 @@ async def test_sport_client_calls_get_code_0_and_unserved_ids_3203(
     assert (await peer.ask("call", name="FrontFlip"))["code"] == RpcCode.SERVER_API_NOT_IMPL
     served = [h.api_id for h in sport.handled]
     assert served[-6:] == [1004, 1002, 1003, 1001, 1006, SportApi.FRONT_FLIP]
+    # The settings calls a driver may make, with the SDK's own parameters.
+    for name, args in (
+        ("SpeedLevel", [1]),
+        ("Euler", [0.1, 0.0, 0.0]),
+        ("SwitchJoystick", [False]),
+        ("ClassicWalk", [True]),
+        ("FreeWalk", []),
+        ("AutoRecoverySet", [False]),
+    ):
+        assert (await peer.ask("call", name=name, args=args))["code"] == RpcCode.OK, name
+    assert (await peer.ask("call", name="AutoRecoveryGet"))["code"] == [0, False]
+    assert (sport.speed_level, sport.joystick, sport.classic_walk) == (1, False, True)
 
 
 async def test_move_walks_the_body_and_it_stops_about_1_s_after_the_last_move(
