@@ -25,7 +25,7 @@ import threading
 from collections.abc import Callable
 from typing import Any, TypeVar
 
-from cyclonedds.core import Entity, Listener
+from cyclonedds.core import DDSException, Entity, Listener
 from cyclonedds.domain import Domain, DomainParticipant
 from cyclonedds.idl import IdlStruct
 from cyclonedds.internal import InvalidSample
@@ -114,9 +114,18 @@ class DdsNode:
     ) -> DataReader[T]:
         """A reader on `name` whose samples are handed to `on_sample` on `loop`, in order."""
 
-        def available(reader: DataReader[T]) -> None:
-            # Cyclone's listener thread: take everything, hand it over, never block here.
-            for sample in reader.take(depth):
+        def available(reader: DataReader[T] | None) -> None:
+            # Cyclone's listener thread: take everything, hand it over, never block or raise
+            # here (an exception would only be printed by ctypes). `reader` is None when the
+            # reader is being deleted while this call was already on its way.
+            if reader is None:
+                return
+            try:
+                samples = reader.take(depth)
+            except DDSException as exc:
+                log.debug("DDS reader on %s: take failed while closing: %s", name, exc)
+                return
+            for sample in samples:
                 if isinstance(sample, InvalidSample):
                     continue
                 try:
@@ -135,6 +144,9 @@ class DdsNode:
     def close(self) -> None:
         """Delete readers and writers (Cyclone waits for a running listener), topics, the
         participant and the domain, in that order; a second call does nothing."""
+        for endpoint in self._entities:
+            if isinstance(endpoint, DataReader):
+                endpoint.set_listener(None)  # no new callbacks from here on
         entities: list[Entity] = [*reversed(self._entities), *self._topics.values()]
         if self.participant is not None:
             entities.append(self.participant)
