@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import json
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -66,6 +67,22 @@ class ReceivedRequest:
     api_id: int
     parameter: str
     noreply: bool
+
+    def move(self) -> tuple[float, float, float] | None:
+        """(vx, vy, vyaw) of a well-formed Move, else None."""
+        if self.api_id != SportApi.MOVE:
+            return None
+        try:
+            args = json.loads(self.parameter)
+            return float(args["x"]), float(args["y"]), float(args["z"])
+        except (ValueError, TypeError, KeyError):
+            return None
+
+    def stops(self) -> bool:
+        """A request that stops the body: StopMove, Damp, or a Move of zero velocity."""
+        if self.api_id in (SportApi.STOP_MOVE, SportApi.DAMP):
+            return True
+        return self.move() == (0.0, 0.0, 0.0)
 
 
 @dataclass

@@ -13,7 +13,7 @@ from collections.abc import AsyncIterator, Iterator
 import pytest
 
 from robot_driver.go1.emulated_health import EmulatedHealth
-from robot_driver.go2.emulator import Go2Emulator
+from robot_driver.go2.emulator import Go2Emulator, ReceivedRequest
 from robot_driver.go2.emulator_sport import MOVE_HOLD_S, SportMode
 from robot_driver.go2.idl import (
     SPORT_API_VERSION,
@@ -173,6 +173,8 @@ async def test_battery_drains_and_the_robot_falls_and_recovers(domain: int) -> N
         assert sport.lows[-1].bms_state.soc == 50  # the clock starts at the first motion
         sport.send(SportApi.MOVE, _move(0.3), noreply=True)
         await _until(sport, lambda s: s.imu_state.rpy[0] > math.radians(70), 2.0)
+        # rt/lowstate comes at half the rate: wait for one written after the fall too
+        await _until(sport, lambda s: sport.lows[-1].imu_state.rpy[0] > math.radians(70), 1.0)
         low = sport.lows[-1]
         assert low.imu_state.rpy[0] == pytest.approx(math.radians(80), abs=1e-3)
         assert low.bms_state.soc < 50 and low.power_v < 8 * 3.3 + 8 * 0.9 * 0.5
@@ -182,9 +184,16 @@ async def test_battery_drains_and_the_robot_falls_and_recovers(domain: int) -> N
 
 
 async def test_wait_for_request_sees_the_stop(emulator: Go2Emulator, sport: ServiceClient) -> None:
+    walking = asyncio.ensure_future(emulator.wait_for_request(lambda r: bool(r.move()), 2.0))
+    stopping = asyncio.ensure_future(emulator.wait_for_request(ReceivedRequest.stops, 2.0))
     sport.send(SportApi.MOVE, _move(0.2), noreply=True)
-    waiting = emulator.wait_for_request(lambda r: r.api_id == SportApi.STOP_MOVE, 2.0)
-    task = asyncio.ensure_future(waiting)
+    move = await walking
+    assert move.move() == (0.2, 0.0, 0.0) and move.noreply and not move.stops()
+    assert not stopping.done()
+    sport.send(SportApi.MOVE, _move(0.0), noreply=True)  # a zero Move is a stop
+    stop = await stopping
+    assert stop.api_id == SportApi.MOVE and stop.stops() and stop.at >= move.at
+    stopping = asyncio.ensure_future(emulator.wait_for_request(ReceivedRequest.stops, 2.0))
     await sport.call(SportApi.STOP_MOVE)
-    received = await task
+    received = await stopping
     assert received.api_id == SportApi.STOP_MOVE and not received.noreply
