@@ -33,11 +33,6 @@ from robot_driver.go2.idl import SportApi
 from tests.go2.dds_domains import free_domain
 from tests.go2.test_link_process import LOOSE, is_move, settings_for, walk
 
-pytestmark = pytest.mark.filterwarnings(
-    "ignore:Exception ignored on calling ctypes callback function:"
-    "pytest.PytestUnraisableExceptionWarning"
-)
-
 ROOT = Path(__file__).parents[2]
 START_TIMEOUT, ANSWER_TIMEOUT = 30.0, 15.0
 

@@ -33,14 +33,6 @@ from robot_driver.go2.settings import Go2Settings
 from tests.go2.dds_domains import free_domain
 from vlmpc_types import Gait, Magnitude, Skill, SkillCommand
 
-#: robot_driver/go2/dds.py's reader listener can run once more while the emulator's node is
-#: being deleted, and Cyclone then hands it None ('NoneType' object has no attribute 'take'):
-#: a teardown race in the emulator's file, reported to its owner, not this test's subject.
-pytestmark = pytest.mark.filterwarnings(
-    "ignore:Exception ignored on calling ctypes callback function:"
-    "pytest.PytestUnraisableExceptionWarning"
-)
-
 ROOT = Path(__file__).parents[2]
 #: The issue's bound for zero velocity after the service dies.
 STOP = 0.1
