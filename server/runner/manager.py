@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from sqlalchemy.ext.asyncio import AsyncSession, async_sessionmaker
 
 from planner.pricing import PriceTableError, load_price_table
-from robot_driver.go1.robot import Go1Robot
+from robot_driver.link.robot import LinkedRobot
 from robot_driver.robot import Robot
 from server.backends import BackendRegistry, BackendSpec
 from server.db import repository as repo
@@ -238,7 +238,7 @@ class EpisodeManager:
             raise
 
     def _guard(self, runner: EpisodeRunner, robot: Robot) -> asyncio.Task[None] | None:
-        if not (runner.config.physical and isinstance(robot, Go1Robot)):
+        if not (runner.config.physical and isinstance(robot, LinkedRobot)):
             return None
         guard = TrialGuard(runner, robot, self.settings.health, self.bus, self.health.alert)
         self.health.ensure_running()
