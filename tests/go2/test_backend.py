@@ -65,3 +65,51 @@ async def test_an_episode_on_go2_emulator_reaches_the_toy(
         outcome = await runtime.run(trial)
     assert outcome.state == "succeeded", outcome.reason
     assert outcome.success and outcome.steps >= 1
+
+
+async def test_go2_health_reads_battery_and_a_fall_and_the_checks_judge_them(
+    tmp_path: Path,
+) -> None:
+    """The Go2's figures from its link (rt/lowstate bms_state, imu_state.rpy), read as the
+    service's health view reads them, and judged by the same checks as a Go1's."""
+    from robot_driver.go1.emulated_health import EmulatedHealth
+    from robot_driver.go2.emulator import Go2Emulator
+    from robot_driver.go2.robot import Go2Robot
+    from server.health.reading import has_health, read
+    from server.health.settings import HealthSettings
+    from tests.go2.dds_domains import free_domain
+    from tests.go2.test_link_process import LOOSE, settings_for, walk
+
+    health = EmulatedHealth(battery_soc=50.0, drain_pct_per_min=600.0, fall_after_s=0.3)
+    with free_domain() as domain:
+        async with Go2Emulator(domain, health=health):
+            robot = Go2Robot(settings_for(domain, tmp_path, **LOOSE))
+            assert has_health(robot)
+            await robot.driver.connect()
+            try:
+                await robot.execute(walk(0.8))
+                await robot.driver.link.wait_state(1.0)
+                reading = read(robot)
+            finally:
+                await robot.close()
+    fig = reading.figures
+    assert fig is not None and fig.link_up and fig.battery_soc is not None
+    assert fig.battery_soc < 50 and fig.battery_voltage and fig.battery_voltage > 20
+    assert fig.roll_deg is not None and fig.roll_deg > 70 and fig.mode_name
+    checks = {c.name: c for c in reading.checks(HealthSettings(), "offline-rgb", in_trial=True)}
+    assert checks["level"].status == "fail" and "fallen" in checks["level"].message
+    assert checks["camera"].status == "fail"  # none configured here
+
+
+def test_the_depth_check_says_why_a_go2_is_colour_only() -> None:
+    from robot_driver.cameras.base import CameraStats
+    from robot_driver.go2.health import COLOUR_ONLY
+    from server.health.checks import depth_check
+    from server.health.settings import HealthSettings
+
+    colour = CameraStats("go2-videohub", True, 10.0, 0.05, 320, 240, False, None)
+    s = HealthSettings()
+    warn = depth_check(colour, "offline-rgb", s, COLOUR_ONLY)
+    assert warn.status == "warn" and "offline-rgb" in warn.message
+    fail = depth_check(colour, "offline", s, COLOUR_ONLY)
+    assert fail.status == "fail" and "no head depth camera" in fail.message
