@@ -78,7 +78,7 @@ async def test_go2_health_reads_battery_and_a_fall_and_the_checks_judge_them(
     from server.health.reading import has_health, read
     from server.health.settings import HealthSettings
     from tests.go2.dds_domains import free_domain
-    from tests.go2.test_link_process import LOOSE, settings_for, walk
+    from tests.go2.test_link_process import LOOSE, settings_for, stop_link, walk
 
     health = EmulatedHealth(battery_soc=50.0, drain_pct_per_min=600.0, fall_after_s=0.3)
     with free_domain() as domain:
@@ -92,6 +92,7 @@ async def test_go2_health_reads_battery_and_a_fall_and_the_checks_judge_them(
                 reading = read(robot)
             finally:
                 await robot.close()
+                await stop_link(tmp_path / "go2.sock")
     fig = reading.figures
     assert fig is not None and fig.link_up and fig.battery_soc is not None
     assert fig.battery_soc < 50 and fig.battery_voltage and fig.battery_voltage > 20

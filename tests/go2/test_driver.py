@@ -18,7 +18,7 @@ import statistics
 import sys
 import threading
 import time
-from collections.abc import AsyncIterator, Iterator
+from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Any
 
@@ -31,16 +31,20 @@ from robot_driver.go2.emulator import Go2Emulator
 from robot_driver.go2.emulator_sport import SportMode
 from robot_driver.go2.idl import SportApi
 from tests.go2.dds_domains import free_domain
-from tests.go2.test_link_process import LOOSE, is_move, settings_for, walk
+from tests.go2.test_link_process import LOOSE, is_move, settings_for, stop_link, walk
 
 ROOT = Path(__file__).parents[2]
 START_TIMEOUT, ANSWER_TIMEOUT = 30.0, 15.0
 
 
-@pytest.fixture
-def domain() -> Iterator[int]:
+@pytest_asyncio.fixture
+async def domain(tmp_path: Path) -> AsyncIterator[int]:
+    """A DDS domain of this test's own; the test's link process is gone before it is free."""
     with free_domain() as d:
-        yield d
+        try:
+            yield d
+        finally:
+            await stop_link(tmp_path / "go2.sock")
 
 
 @pytest_asyncio.fixture

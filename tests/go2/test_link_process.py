@@ -13,12 +13,13 @@ The service side of the first test is this module run as a program (`main()` bel
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import os
 import signal
 import sys
 import time
-from collections.abc import AsyncIterator, Iterator
+from collections.abc import AsyncIterator
 from pathlib import Path
 
 import pytest
@@ -30,6 +31,8 @@ from robot_driver.go2.emulator import Go2Emulator, ReceivedRequest
 from robot_driver.go2.idl import SportApi
 from robot_driver.go2.link import Go2Link
 from robot_driver.go2.settings import Go2Settings
+from robot_driver.link.lock import LinkLock, LinkLockError
+from robot_driver.link.process import link_pid
 from tests.go2.dds_domains import free_domain
 from vlmpc_types import Gait, Magnitude, Skill, SkillCommand
 
@@ -70,6 +73,26 @@ def settings_for(domain: int, tmp: Path, **overrides: float) -> Go2Settings:
     )
 
 
+async def stop_link(socket: Path, within: float = 10.0) -> None:
+    """End the link process serving `socket` and wait until it has exited (its lock is free),
+    so it cannot stream zero Moves into the next test that gets this DDS domain."""
+    pid = link_pid(socket)
+    if pid is None:
+        return
+    with contextlib.suppress(ProcessLookupError):
+        os.kill(pid, signal.SIGTERM)
+    lock = LinkLock(socket)
+    async with asyncio.timeout(within):
+        while True:
+            try:
+                lock.take()
+            except LinkLockError:
+                await asyncio.sleep(0.02)  # polling the lock until the process is gone
+                continue
+            lock.release()
+            return
+
+
 def is_move(vx: float) -> object:
     def check(r: ReceivedRequest) -> bool:
         return r.api_id == SportApi.MOVE and json.loads(r.parameter)["x"] == vx
@@ -77,10 +100,14 @@ def is_move(vx: float) -> object:
     return check
 
 
-@pytest.fixture
-def domain() -> Iterator[int]:
+@pytest_asyncio.fixture
+async def domain(tmp_path: Path) -> AsyncIterator[int]:
+    """A DDS domain of this test's own; the test's link process is gone before it is free."""
     with free_domain() as d:
-        yield d
+        try:
+            yield d
+        finally:
+            await stop_link(tmp_path / "go2.sock")
 
 
 @pytest_asyncio.fixture
@@ -104,7 +131,7 @@ async def test_kill_9_of_the_service_during_a_walk_stops_the_robot(
     assert service.stdout is not None
     try:
         line = await asyncio.wait_for(service.stdout.readline(), START_TIMEOUT)
-        link_pid = json.loads(line)["link_pid"]
+        service_link = json.loads(line)["link_pid"]
         await emulator.wait_for_request(is_move(0.4), 5.0)  # walking
         stopped = asyncio.ensure_future(
             emulator.wait_for_request(lambda r: r.api_id == SportApi.STOP_MOVE, 5.0)
@@ -119,8 +146,7 @@ async def test_kill_9_of_the_service_during_a_walk_stops_the_robot(
         await service.wait()
     assert stop.at - killed_at < STOP + SCHEDULING, stop.at - killed_at
     assert first_zero.at >= stop.at  # StopMove first, then zero Move streamed
-    assert os.kill(link_pid, 0) is None  # the link outlives the service
-    os.kill(link_pid, signal.SIGTERM)
+    assert os.kill(service_link, 0) is None  # the link outlives the service
 
 
 async def test_kill_9_of_the_link_ends_the_skill_with_the_reason(
