@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from robot_driver.go1.codec import HighCmd, Mode
 from robot_driver.go1.emulator import Go1Emulator
-from robot_driver.go1.realtime import try_realtime
+from robot_driver.link.realtime import try_realtime
 
 #: Above the service's loop (5), beside the link's (10): the robot is not this machine's work.
 ROBOT_RT_PRIORITY = 10

@@ -28,7 +28,7 @@ from websockets.sync.client import ClientConnection, connect
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from robot_driver.go1.realtime import try_realtime
+from robot_driver.link.realtime import try_realtime
 
 #: The operator's machine is not this one's work (see the docstring).
 CLIENT_RT_PRIORITY = 10

@@ -14,7 +14,12 @@ second episode publishing frames to 10 WebSocket viewers (another process) and a
 to two OpenCV readers. Prints p50/p99/max per path, then one JSON object on the last line.
 Never fails on timing.
 
-    .venv/bin/python bench/stop_e2e.py [--stops 50] [--viewers 10] [--no-rt]
+`--robot go2`: REST and WebSocket stops through the Go2 path — Go2Robot, its link process, DDS
+on lo, a kinematic Go2 emulator in its own process (`go2_stop_probe.py`); the first StopMove or
+zero Move at the emulator ends the measurement (the JSON gains `"robot": "go2"`; the e-stop is
+measured on the Go1 path only).
+
+    .venv/bin/python bench/stop_e2e.py [--stops 50] [--viewers 10] [--no-rt] [--robot go1|go2]
 """
 
 from __future__ import annotations
@@ -72,10 +77,12 @@ class StopClient:
             self.proc.stdout.close()
 
 
-async def one_stop(server: Any, emu: EmulatorProcess, client: StopClient, path: str) -> float | str:
+async def one_stop(
+    server: Any, emu: EmulatorProcess, client: StopClient, path: str, backend: str = "go1emu"
+) -> float | str:
     """Seconds from the operator's stop to the emulator's first zero-velocity packet (< 0:
     a watchdog had stopped the robot first), or why the episode did not end stopped."""
-    created = await server.create(backend="go1emu", method="scripted")
+    created = await server.create(backend=backend, method="scripted")
     episode = str(created["id"])
     await emu.walking()
     if path == "ws":
@@ -101,10 +108,20 @@ async def release_estop(lab: Go1Lab, port: int) -> None:
 PATHS = ("rest", "ws", "estop")
 
 
-async def run(stops: int, viewers: int, rt: bool = True) -> dict[str, Any]:
-    emu = EmulatorProcess()
-    lab = Go1Lab(script=[walk(Magnitude.LARGE)])
-    lab.emulator = SimpleNamespace(address=("127.0.0.1", emu.port))  # type: ignore[assignment]
+async def run(stops: int, viewers: int, rt: bool = True, robot: str = "go1") -> dict[str, Any]:
+    lab: Any
+    paths = PATHS
+    if robot == "go2":
+        from bench.go2_lab import Go2Lab, Go2ProbeProcess
+
+        emu: EmulatorProcess = Go2ProbeProcess()
+        lab = Go2Lab(script=[walk(Magnitude.LARGE)], domain=emu.domain)  # type: ignore[attr-defined]
+        backend, paths = "go2emu", ("rest", "ws")
+    else:
+        emu = EmulatorProcess()
+        lab = Go1Lab(script=[walk(Magnitude.LARGE)])
+        lab.emulator = SimpleNamespace(address=("127.0.0.1", emu.port))
+        backend = "go1emu"
     results: dict[str, list[float]] = {path: [] for path in PATHS}
     preempted = dict.fromkeys(PATHS, 0)
     failed: list[str] = []
@@ -112,7 +129,7 @@ async def run(stops: int, viewers: int, rt: bool = True) -> dict[str, Any]:
         with tempfile.TemporaryDirectory() as tmp:
             # The production watchdog times (the test rig's are looser), one link for all.
             lab.link = {
-                "heartbeat_timeout": 0.1,
+                "heartbeat_timeout": 0.1 if robot == "go1" else 0.08,
                 "state_timeout": 0.3,
                 "link_socket": str(Path(tmp) / "link.sock"),
                 "link_linger": 5.0,
@@ -125,9 +142,9 @@ async def run(stops: int, viewers: int, rt: bool = True) -> dict[str, Any]:
             async with live_server(settings, lab) as server, service_load(server, viewers):
                 client = StopClient(server.url)
                 try:
-                    for i in range(len(PATHS) * stops):
-                        path = PATHS[i % len(PATHS)]
-                        latency = await one_stop(server, emu, client, path)
+                    for i in range(len(paths) * stops):
+                        path = paths[i % len(paths)]
+                        latency = await one_stop(server, emu, client, path, backend)
                         if path == "estop":
                             await release_estop(lab, emu.port)
                         if isinstance(latency, str):
@@ -141,6 +158,7 @@ async def run(stops: int, viewers: int, rt: bool = True) -> dict[str, Any]:
     finally:
         emu.close()
     return {
+        "robot": robot,
         "stops_per_path": stops,
         "rest": percentiles(results["rest"]),
         "websocket": percentiles(results["ws"]),
@@ -163,8 +181,9 @@ def main() -> None:
     parser.add_argument(
         "--no-rt", action="store_true", help="the service's loop at normal scheduling"
     )
+    parser.add_argument("--robot", choices=("go1", "go2"), default="go1")
     args = parser.parse_args()
-    figures = asyncio.run(run(args.stops, args.viewers, rt=not args.no_rt))
+    figures = asyncio.run(run(args.stops, args.viewers, rt=not args.no_rt, robot=args.robot))
     labels = (
         ("rest", "REST POST .../stop"),
         ("websocket", "WebSocket stop"),

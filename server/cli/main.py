@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from planner.skills import PRESETS, SkillTableError, load_skill_table
-from server.cli import config, db, go1, mcp, plan, run, serve, sim
+from server.cli import config, db, go1, go2, mcp, plan, run, serve, sim
 from server.cli import eval as evaluation
 from vlmpc_types import Magnitude, Skill
 
@@ -24,6 +24,7 @@ app.command("mcp")(mcp.mcp)
 app.add_typer(db.db_app, name="db")
 app.add_typer(config.config_app, name="config")
 app.add_typer(go1.go1_app, name="go1")
+app.add_typer(go2.go2_app, name="go2")
 sim.register(app)
 evaluation.register(app)
 
@@ -45,6 +46,10 @@ def skills_show(
     for column in ("skill", "magnitude", "vx m/s", "vy m/s", "yaw rad/s", "gait", "height m", "s"):
         out.add_column(column)
     for skill in Skill:
+        why = loaded.unavailable.get(skill)
+        if why is not None:
+            out.add_row(skill.value, "-", f"not offered: {why}", *[""] * 5)
+            continue
         for magnitude in Magnitude:
             c = loaded.command(skill, magnitude)
             out.add_row(

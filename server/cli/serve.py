@@ -81,7 +81,7 @@ def prioritise_loop(settings: Settings) -> bool:
     arrives, not after a share of the cores given to whatever else runs on the machine. Threads
     and processes started from it (the thread pool, the Go1 link process) get normal
     scheduling; the link process asks for its own, higher, priority."""
-    from robot_driver.go1.realtime import try_realtime
+    from robot_driver.link.realtime import try_realtime
 
     return try_realtime(
         settings.server.loop_rt_priority,

@@ -13,7 +13,7 @@ import sys
 import threading
 from typing import Any
 
-from robot_driver.go1.realtime import try_realtime
+from robot_driver.link.realtime import try_realtime
 from server.cli.serve import prioritise_loop
 from server.settings import Settings
 

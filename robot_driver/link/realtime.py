@@ -6,8 +6,7 @@ from __future__ import annotations
 import logging
 import os
 
-# logged as the UDP link: its sender thread is what asks
-log = logging.getLogger("robot_driver.go1.udp_link")
+log = logging.getLogger(__name__)
 
 
 def try_realtime(
@@ -16,7 +15,7 @@ def try_realtime(
     *,
     reset_on_fork: bool = False,
     logger: logging.Logger = log,
-    who: str = "go1 link",
+    who: str = "link",
 ) -> bool:
     """SCHED_FIFO for the calling thread where the OS allows it (root or CAP_SYS_NICE, or an
     RLIMIT_RTPRIO); else normal scheduling, logged once. True when granted.
