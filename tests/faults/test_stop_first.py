@@ -16,8 +16,8 @@ import pytest
 
 from robot_driver.go1.codec import HighCmd
 from robot_driver.go1.emulator import Go1Emulator
-from robot_driver.go1.frames import Kind
 from robot_driver.go1.link import Go1Link
+from robot_driver.link.frames import Kind
 from server.events import SkillStartedEvent
 from server.runner.manager import EpisodeManager
 from tests.faults.conftest import fault_settings

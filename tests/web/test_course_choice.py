@@ -38,8 +38,7 @@ def test_start_form_lists_folder_and_uploaded_courses(page: Page, service: LiveS
         )
     assert made.status_code == 201, made.text
     page.goto("/#/start")
-    options = page.locator("#in-course option")
-    expect(options.filter(has_text="indoor-1")).to_have_count(1)
+    expect(page.locator('#in-course option[value="indoor-1"]')).to_have_count(1)
     expect(page.locator('#in-course option[value="web-room"]')).to_have_text("web-room · your file")
     expect(page.locator(f'#in-course option[value="{generated}"]')).to_contain_text("generated")
     page.select_option("#in-course", "web-room")
