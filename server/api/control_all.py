@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends
+from fastapi import APIRouter, Depends, Request
 from pydantic import BaseModel
 
 from server.api.deps import require_token, services
@@ -29,8 +29,10 @@ class StoppedAll(BaseModel):
     responses=AUTH,
     summary="Stop every running episode (robots still at once); the episodes it stopped",
 )
-async def stop_all(svc: Svc) -> dict[str, Any]:
-    ids = await svc.manager.stop_all()
+async def stop_all(request: Request, svc: Svc) -> dict[str, Any]:
+    # the episodes stop-first told (`server.api.stopfirst`) may have ended by now
+    first = getattr(request.state, "halted_first", [])
+    ids = list(dict.fromkeys([*first, *await svc.manager.stop_all()]))
     stopped = []
     async with svc.sessions() as session:
         for episode_id in ids:

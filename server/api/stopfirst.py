@@ -55,7 +55,9 @@ class StopFirst:
         if services is None or not token_ok(bearer_token(scope), services.token):
             return
         try:
-            await services.manager.halt_first(match["id"], estop=match["action"] == "estop")
+            told = await services.manager.halt_first(match["id"], estop=match["action"] == "estop")
+            # stop-all answers with these too: one may have ended before the handler looks
+            scope.setdefault("state", {})["halted_first"] = told
         except Exception:
             # The handler's stop() still runs and tells the robot; this only came first.
             log.exception("stop first: %s", scope["path"])

@@ -331,12 +331,13 @@ class EpisodeManager:
             raise NotFoundError(f"no episode {episode_id!r}")
         raise ConflictError(f"episode {episode_id} is {episode.state}; it is not running")
 
-    async def halt_first(self, episode_id: str | None, *, estop: bool = False) -> None:
+    async def halt_first(self, episode_id: str | None, *, estop: bool = False) -> list[str]:
         """Tell the robot of `episode_id` (None: of every running episode) at once, before the
-        stop request goes on to `stop()` / `stop_all()`, which record the end."""
+        stop request goes on to `stop()` / `stop_all()`, which record the end; the ids told."""
         ids = self.active_ids() if episode_id is None else [episode_id]
         for runner in filter(None, map(self.runner, ids)):
             await runner.halt_first(estop=estop)
+        return ids
 
     async def stop(self, episode_id: str, *, estop: bool = False) -> None:
         runner = self.runner(episode_id)
