@@ -131,18 +131,12 @@ def emulate(
     else:
         from robot_driver.go2.emulator_course import Go2CourseEmulator
         from robot_driver.sim import CourseError
-        from server.cli.serve import settings_with
-        from server.courses import CourseCatalog
-        from server.errors import ServiceError
+        from server.cli.course_source import resolve
 
-        try:
-            source = CourseCatalog.from_settings(settings_with()).resolve(course).source
-        except ServiceError as exc:
-            typer.echo(f"error: {exc.reason}", err=True)
-            raise typer.Exit(2) from exc
+        source = resolve(course)
         try:
             course_emulator = Go2CourseEmulator(
-                str(source),
+                source,
                 seed,
                 domain=domain,
                 interface=interface,
