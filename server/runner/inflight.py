@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from server.runner.episode import EpisodeRunner
     from server.runner.step import StepRun
 
-Phase = Literal["deciding", "awaiting_operator", "executing", "recording"]
+Phase = Literal["deciding", "awaiting_goal", "awaiting_operator", "executing", "recording"]
 NowT = TypeVar("NowT", bound=BaseModel)
 
 
@@ -56,6 +56,16 @@ class SkillNow(BaseModel):
     seconds: float | None = Field(default=None, description="Executed seconds once finished.")
 
 
+class GoalNow(BaseModel):
+    """The goal detector's "reached", waiting for the operator's answer (operator success mode)."""
+
+    step: int
+    distance_m: float | None
+    source: str
+    reason: str
+    proposed_at: float = Field(description="Wall-clock time of the proposal (epoch seconds).")
+
+
 class InFlight(BaseModel):
     """The step the runner is on; None between steps."""
 
@@ -68,6 +78,9 @@ class InFlight(BaseModel):
     decision: DecisionNow | None = None
     skill: SkillNow | None = None
     pending: Proposal | None = None
+    goal: GoalNow | None = Field(
+        default=None, description="The goal proposal waiting for the operator, if one waits."
+    )
 
 
 class EpisodeNow(EpisodeDetail):
@@ -85,8 +98,11 @@ def in_flight(runner: EpisodeRunner) -> InFlight | None:
     reply = _as(ReplyNow, step.reply)
     decided = _as(DecisionNow, step.decision) if pending is None else None
     skill = _skill_now(step)
+    goal = runner.goal.pending if runner.goal is not None else None
     phase: Phase
-    if step.reply is None:
+    if goal is not None:
+        phase = "awaiting_goal"
+    elif step.reply is None:
         phase = "deciding"
     elif pending is not None:
         phase = "awaiting_operator"
@@ -104,6 +120,7 @@ def in_flight(runner: EpisodeRunner) -> InFlight | None:
         decision=decided,
         skill=skill,
         pending=pending,
+        goal=None if goal is None else GoalNow.model_validate(goal.to_dict()),
     )
 
 

@@ -36,6 +36,11 @@ def test_the_operator_confirms_the_detectors_proposal_in_the_browser(
         budget_s=60,
     )
     episode_id = episode["id"]
+    # Join once the proposal waits: it went out before this viewer subscribed, so only the
+    # snapshot's step in flight can show it (the race a viewer joining at any time meets).
+    waiting = service.wait_for(episode_id, lambda e: (e["current"] or {}).get("goal"))
+    assert waiting["current"]["phase"] == "awaiting_goal"
+    assert waiting["current"]["goal"]["source"] in ("depth", "colour")
     page.goto(f"/#/episodes/{episode_id}")
     banner = page.locator("#goal-banner")
     expect(banner).to_be_visible(timeout=60_000)

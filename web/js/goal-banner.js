@@ -2,7 +2,7 @@
 // operator success mode). The robot stands still while it waits; the answer goes over REST
 // (POST /api/episodes/{id}/goal, with the token), so it works while the socket is down.
 
-import { api, control } from "./api.js";
+import { control } from "./api.js";
 import { h, toast } from "./util.js";
 
 export function goalBanner(episodeId) {
@@ -41,7 +41,5 @@ export function goalBanner(episodeId) {
     if (evt.type === "goal_proposal") show(evt);
     else if (evt.type === "goal_answer" || evt.type === "decision" || evt.type === "episode_state") show(null);
   }
-  // joined while a proposal waits: the socket's snapshot does not carry it, the REST view does
-  api(`/api/episodes/${encodeURIComponent(episodeId)}/goal`).then((g) => show(g.pending)).catch(() => {});
   return { element, onEvent, show };
 }

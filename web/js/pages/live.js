@@ -135,6 +135,7 @@ export function mount(view, route) {
 
   /** The step in flight as the service reports it (snapshot or poll): shown at once. */
   function applyCurrent(cur) {
+    goal.show(cur?.goal ?? null); // a proposal published before this viewer subscribed
     if (!cur || (st.reply && st.reply.step > cur.step)) return;
     if (cur.reply) {
       st.thinking = null;
