@@ -1,6 +1,8 @@
 """A Go1 emulator in its own process for the benchmarks, answering probes on stdin/stdout.
 
-Prints `port N` once listening. Reads lines: `walk` -> waits for a walking command and prints
+Prints `port N` once listening (`--course FILE`: a course emulator, MuJoCo and its RGB-D
+camera behind the UDP protocol, printing `port N URL` with its camera's stream URL). Reads
+lines: `walk` -> waits for a moving command (walking, sidestepping or turning) and prints
 `walk AT`; `still` -> registers a waiter for the next zero-velocity command, prints `armed`,
 then `still AT` when it arrives. AT is the arrival time on CLOCK_MONOTONIC (time.monotonic()),
 one clock for every process on the host, so the bench can subtract its own timestamps.
@@ -18,7 +20,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from robot_driver.go1.codec import HighCmd, Mode
+import contextlib
+
+from robot_driver.go1.codec import HighCmd
 from robot_driver.go1.emulator import Go1Emulator
 from robot_driver.link.realtime import try_realtime
 
@@ -26,19 +30,30 @@ from robot_driver.link.realtime import try_realtime
 ROBOT_RT_PRIORITY = 10
 
 
-def walking(cmd: HighCmd) -> bool:
-    return cmd.mode == Mode.WALK and cmd.velocity[0] > 0.0
-
-
 def still(cmd: HighCmd) -> bool:
     return cmd.velocity == (0.0, 0.0) and cmd.yaw_speed == 0.0
 
 
-async def main() -> None:
+def walking(cmd: HighCmd) -> bool:
+    """Moving: walking, sidestepping or turning (any velocity)."""
+    return not still(cmd)
+
+
+async def main(course: str | None) -> None:
     try_realtime(ROBOT_RT_PRIORITY, "emulated robot", who="bench emulator")
     loop = asyncio.get_running_loop()
-    async with Go1Emulator(port=0) as emulator:
-        print(f"port {emulator.address[1]}", flush=True)
+    async with contextlib.AsyncExitStack() as stack:
+        if course is None:
+            emulator = await stack.enter_async_context(Go1Emulator(port=0))
+            print(f"port {emulator.address[1]}", flush=True)
+        else:
+            from robot_driver.go1.course_emulator import CourseEmulator
+
+            served = await stack.enter_async_context(
+                CourseEmulator(course, 0, port=0, camera_port=0)
+            )
+            emulator = served.emulator
+            print(f"port {emulator.address[1]} {served.camera_url}", flush=True)
         while True:
             line = (await loop.run_in_executor(None, sys.stdin.readline)).strip()
             if not line:
@@ -55,4 +70,4 @@ async def main() -> None:
 
 
 if __name__ == "__main__":
-    asyncio.run(main())
+    asyncio.run(main(sys.argv[2] if sys.argv[1:2] == ["--course"] else None))

@@ -69,21 +69,28 @@ def rss_mb(pid: int | None = None) -> float:
 class EmulatorProcess:
     """`emulator_probe.py` as a child process; probes answered with its arrival times."""
 
-    def __init__(self) -> None:
+    def __init__(self, course: str | None = None) -> None:
         self.proc = subprocess.Popen(
-            [sys.executable, str(HERE / "emulator_probe.py")],
+            [
+                sys.executable,
+                str(HERE / "emulator_probe.py"),
+                *(["--course", course] if course else []),
+            ],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             text=True,
         )
-        self.port = int(self._read("port"))
+        port, _, camera = self._read("port").partition(" ")
+        self.port = int(port)
+        #: the course emulator's camera stream (with `course`)
+        self.camera_url = camera
 
     def _read(self, word: str) -> str:
         assert self.proc.stdout is not None
         line = self.proc.stdout.readline().split()
         if not line or line[0] != word:
             raise RuntimeError(f"emulator probe said {line!r}, expected {word}")
-        return line[1] if len(line) > 1 else ""
+        return " ".join(line[1:])
 
     def _ask(self, word: str) -> None:
         assert self.proc.stdin is not None

@@ -6,6 +6,7 @@ Reads lines from stdin:
 - `rest ID`   : POST /api/episodes/ID/stop; prints `sent T0` (taken just before sending),
                 then `done STATUS` when the reply is in.
 - `estop ID`  : the same with POST /api/episodes/ID/estop.
+- `all`       : the same with POST /api/stop-all (every robot).
 - `wsopen ID` : opens /ws/episodes/ID with the token, reads the snapshot; prints `open`.
 - `wsstop`    : sends {"type": "stop"} on it; prints `sent T0`, then `done ack` on the ack.
 T0 is CLOCK_MONOTONIC (time.monotonic()), comparable with the emulator's arrival times.
@@ -44,10 +45,14 @@ def main(url: str, token: str) -> None:
             words = line.split()
             if not words:
                 continue
-            if words[0] in ("rest", "estop"):
-                action = "stop" if words[0] == "rest" else "estop"
+            if words[0] in ("rest", "estop", "all"):
+                path = {
+                    "rest": f"/api/episodes/{words[-1]}/stop",
+                    "estop": f"/api/episodes/{words[-1]}/estop",
+                    "all": "/api/stop-all",
+                }[words[0]]
                 t0 = time.monotonic()
-                response = client.post(f"/api/episodes/{words[1]}/{action}")
+                response = client.post(path)
                 print(f"sent {t0!r}", flush=True)
                 print(f"done {response.status_code}", flush=True)
             elif words[0] == "wsopen":

@@ -185,6 +185,7 @@ class RobotAlertEvent(Event):
     """A health check acted during a trial: `action` stop, estop, or watchdog (alert only)."""
 
     type: Literal["robot_alert"] = "robot_alert"
+    #: the robot's name, as GET /api/robots lists it
     backend: str
     check: str
     action: str

@@ -1,6 +1,7 @@
 """Service logs: text or one JSON object per line, each record carrying its episode and step.
 
-The runner sets `episode_id` and `step` in context variables (`bind_episode`, `bind_step`);
+The runner sets `episode_id`, its `robot` and `step` in context variables (`bind_episode`,
+`bind_step`);
 asyncio copies the context into every task it creates, so a line logged anywhere below a step
 (the planner client, the driver, the recorder) carries both ids without passing them around.
 `configure()` installs one stdlib handler on the root logger (uvicorn's loggers propagate to
@@ -21,10 +22,11 @@ from typing import Any, Literal, TextIO
 
 LogFormat = Literal["text", "json"]
 MASK = "[redacted]"
-TEXT_FORMAT = "%(asctime)s %(levelname)s %(name)s [%(episode_id)s/%(step)s] %(message)s"
+TEXT_FORMAT = "%(asctime)s %(levelname)s %(name)s [%(where)s] %(message)s"
 
 episode_var: contextvars.ContextVar[str | None] = contextvars.ContextVar("episode_id", default=None)
 step_var: contextvars.ContextVar[int | None] = contextvars.ContextVar("step", default=None)
+robot_var: contextvars.ContextVar[str | None] = contextvars.ContextVar("robot", default=None)
 
 #: LogRecord attributes that are not extras (anything else a caller passed is put in the JSON).
 _STANDARD = frozenset(logging.LogRecord("", 0, "", 0, "", None, None).__dict__) | {
@@ -32,14 +34,18 @@ _STANDARD = frozenset(logging.LogRecord("", 0, "", 0, "", None, None).__dict__) 
     "asctime",
     "episode_id",
     "step",
+    "robot",
+    "where",
     "taskName",
     "color_message",
 }
 
 
-def bind_episode(episode_id: str | None) -> contextvars.Token[str | None]:
-    """Make `episode_id` the current episode for this task and the tasks it starts."""
-    return episode_var.set(episode_id)
+def bind_episode(episode_id: str | None, robot: str | None = None) -> None:
+    """Make `episode_id` (on `robot`) the current episode for this task and the tasks it
+    starts."""
+    episode_var.set(episode_id)
+    robot_var.set(robot)
 
 
 def bind_step(step: int | None) -> contextvars.Token[int | None]:
@@ -70,6 +76,8 @@ class ContextFilter(logging.Filter):
             record.episode_id = episode_var.get()
         if getattr(record, "step", None) is None:
             record.step = step_var.get()
+        if getattr(record, "robot", None) is None:
+            record.robot = robot_var.get()
         if self.secrets:
             message = self.mask(record.getMessage())
             if record.exc_info:
@@ -95,6 +103,7 @@ class JsonFormatter(logging.Formatter):
             "message": record.getMessage(),
             "episode_id": getattr(record, "episode_id", None),
             "step": getattr(record, "step", None),
+            "robot": getattr(record, "robot", None),
         }
         for key, value in record.__dict__.items():
             if key not in _STANDARD and not key.startswith("_"):
@@ -112,8 +121,9 @@ class TextFormatter(logging.Formatter):
 
     def format(self, record: logging.LogRecord) -> str:
         step = getattr(record, "step", None)
-        record.episode_id = getattr(record, "episode_id", None) or "-"
-        record.step = "-" if step is None else step
+        robot = getattr(record, "robot", None)
+        where = f"{getattr(record, 'episode_id', None) or '-'}/{'-' if step is None else step}"
+        record.where = f"{robot} {where}" if robot else where
         return super().format(record)
 
 

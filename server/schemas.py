@@ -8,7 +8,7 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
 from server.db.models import Episode, Step
 from vlmpc_types import Magnitude, Skill
@@ -49,8 +49,15 @@ class StrictModel(BaseModel):
 class EpisodeCreate(StrictModel):
     """What to run; every field may be left out and then comes from the settings' defaults."""
 
+    robot: str | None = Field(
+        default=None,
+        min_length=1,
+        max_length=32,
+        description="The robot (GET /api/robots): sim, go1, emulator, go2, go2-emulator or a "
+        "robots file's name.",
+    )
     backend: str | None = Field(
-        default=None, min_length=1, max_length=32, description="sim, go1 or emulator."
+        default=None, min_length=1, max_length=32, description="Another name for `robot`."
     )
     course: str | None = Field(
         default=None, min_length=1, max_length=64, description="Sim course, e.g. indoor-1."
@@ -96,6 +103,18 @@ class EpisodeCreate(StrictModel):
     max_images_per_request: Annotated[int, Field(ge=1, le=1000), WHOLE] | None = Field(
         default=None, description="Images per model request (history trimmed)."
     )
+
+    @model_validator(mode="after")
+    def _one_robot(self) -> EpisodeCreate:
+        if self.robot and self.backend and self.robot != self.backend:
+            raise ValueError(
+                f"robot {self.robot!r} and backend {self.backend!r} differ: "
+                "backend is another name for robot; send one"
+            )
+        return self
+
+    def robot_name(self) -> str | None:
+        return self.robot or self.backend
 
 
 class OverrideToggle(StrictModel):
@@ -194,7 +213,8 @@ class EpisodeOut(BaseModel):
     created_at: UtcDatetime
     started_at: UtcDatetime | None
     ended_at: UtcDatetime | None
-    backend: str
+    backend: str = Field(description="The robot's kind: sim, go1, emulator, go2, go2-emulator.")
+    robot: str = Field(description="The robot it ran on (a robots file's name, or its kind).")
     course: str | None
     location: str | None
     method: str
@@ -242,7 +262,8 @@ class MethodInfo(BaseModel):
 
 
 class BackendInfo(BaseModel):
-    name: str
+    name: str = Field(description="The robot's name (a shipped backend's, or a robots file's).")
+    kind: str = Field(description="The shipped backend it is one of.")
     physical: bool
     description: str
     available: bool

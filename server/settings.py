@@ -319,6 +319,11 @@ class Settings(BaseSettings):
     database_url: str | None = Field(
         default=None, description="SQLAlchemy async URL; default SQLite at DATA_DIR/vlmpc.db."
     )
+    robots_file: Path | None = Field(
+        default=None,
+        description="TOML of named robots ([[robot]] name, kind, address, camera); default "
+        "DATA_DIR/robots.toml when it exists.",
+    )
     token: SecretStr | None = Field(
         default=None,
         description="API token; default: generated on first start into DATA_DIR/token.",
@@ -361,6 +366,15 @@ class Settings(BaseSettings):
         if self.database_url:
             return self.database_url
         return f"sqlite+aiosqlite:///{(self.data_dir / 'vlmpc.db').resolve()}"
+
+    @property
+    def resolved_robots_file(self) -> Path | None:
+        """The robots file to read: the one set (it must exist), else DATA_DIR/robots.toml
+        if there is one."""
+        if self.robots_file is not None:
+            return self.robots_file
+        default = self.data_dir / "robots.toml"
+        return default if default.is_file() else None
 
     @property
     def uses_default_database(self) -> bool:

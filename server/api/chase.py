@@ -24,7 +24,7 @@ from server.api.deps import services
 from server.api.services import Services
 from server.db import repository as repo
 from server.db.frames import encode_jpeg
-from server.errors import NotFoundError
+from server.errors import ConflictError, NotFoundError
 from server.schemas import ErrorBody
 
 DEFAULT_MAX_FPS = 2.0  # a chase render costs the sim thread 40-120 ms (llvmpipe)
@@ -107,7 +107,11 @@ def cameras(request: Request) -> ChaseCameras:
         200: {"content": {"image/jpeg": {}}, "description": "The chase view now (JPEG)."},
         404: {
             "model": ErrorBody,
-            "description": "Unknown episode, not running here, or its backend has no chase view.",
+            "description": "Unknown episode, or its backend has no chase view.",
+        },
+        409: {
+            "model": ErrorBody,
+            "description": "The episode is not running here, or its sim is not rendering (yet).",
         },
     },
     summary="Chase camera of a live sim episode (rate-limited, cached)",
@@ -122,7 +126,7 @@ async def chase(
             episode = await repo.get_episode(session, episode_id)
         if episode is None:
             raise NotFoundError(f"no episode {episode_id!r}")
-        raise NotFoundError(
+        raise ConflictError(
             f"episode {episode_id} is {episode.state}: the chase camera exists only while a "
             "sim episode runs"
         )
@@ -132,7 +136,7 @@ async def chase(
     try:
         shot = await chase_cameras.shot(episode_id, robot)
     except RobotError as exc:
-        raise NotFoundError(f"the sim of episode {episode_id} is not rendering: {exc}") from exc
+        raise ConflictError(f"the sim of episode {episode_id} is not rendering: {exc}") from exc
     age = max(0.0, time.monotonic() - shot.rendered_at)
     return Response(
         shot.jpeg,

@@ -100,7 +100,8 @@ async def list_episodes(
     state: Annotated[EpisodeState | None, Query()] = None,
     method: Annotated[str | None, Query(max_length=32)] = None,
     course: Annotated[str | None, Query(max_length=64)] = None,
-    backend: Annotated[str | None, Query(max_length=32)] = None,
+    backend: Annotated[str | None, Query(max_length=32, description="The robot's kind.")] = None,
+    robot: Annotated[str | None, Query(max_length=32, description="The robot's name.")] = None,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
     offset: Annotated[int, Query(ge=0, le=1_000_000)] = 0,
 ) -> dict[str, Any]:
@@ -111,6 +112,7 @@ async def list_episodes(
             method=method,
             course=course,
             backend=backend,
+            robot=robot,
             limit=limit,
             offset=offset,
         )

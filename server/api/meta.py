@@ -49,7 +49,7 @@ def _version() -> str:
     "/api/backends",
     response_model=list[BackendInfo],
     responses={503: {"model": ErrorBody, "description": LOOKUP_503}},
-    summary="Robot backends",
+    summary="Robots: the shipped backends and the robots file's named robots",
 )
 async def list_backends(svc: Svc) -> list[dict[str, Any]]:
     return await svc.course_work.lookups.run(
@@ -61,6 +61,7 @@ def _backends(svc: Services) -> list[dict[str, Any]]:
     return [
         BackendInfo(
             name=e.name,
+            kind=e.kind,
             physical=e.physical,
             description=e.description,
             available=e.available(),

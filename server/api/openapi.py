@@ -5,8 +5,8 @@ registries are built at start-up, and the sim's courses change while the service
 upload adds one, a delete removes it). FastAPI would document them as free strings, so a client
 (or schemathesis) could send a schema-valid name that the server then refuses. This module
 patches the generated document with the current names as `enum`s — `GET /api/robots?method=`
-and `POST /api/episodes`'s `method`, `backend`, `course`, `skill_table` (the history policy's
-grammar is a `pattern` of the model itself, `server.schemas.HISTORY_PATTERN`). The document
+and `POST /api/episodes`'s `method`, `robot` (`backend`), `course`, `skill_table` (the history
+policy's grammar is a `pattern` of the model itself, `server.schemas.HISTORY_PATTERN`). The document
 is rebuilt when the names change (an upload), and served from a cache otherwise.
 
 `POST /api/courses` takes a course file as text: no JSON Schema says which strings are valid
@@ -60,6 +60,7 @@ def patch(document: dict[str, Any], names: Names) -> dict[str, Any]:
     create = out["components"]["schemas"]["EpisodeCreate"]["properties"]
     _enum_branch(create["method"], names.methods)
     _enum_branch(create["backend"], names.backends)
+    _enum_branch(create["robot"], names.backends)
     _enum_branch(create["course"], names.courses)
     _enum_branch(create["skill_table"], names.skill_tables)
     for parameter in out["paths"]["/api/robots"]["get"].get("parameters", []):

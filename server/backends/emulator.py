@@ -38,7 +38,7 @@ def build_emulator(spec: BackendSpec) -> Robot:
     robot: Robot = go1.Go1Robot(
         settings,
         camera=emulator_camera(spec.settings.camera),
-        name="emulator",
+        name=spec.robot or "emulator",
         frame_max_age=spec.settings.camera.max_frame_age_s,
     )
     return robot

@@ -24,6 +24,7 @@ def build_go1(spec: BackendSpec) -> Robot:
     robot: Robot = go1.Go1Robot(
         spec.settings.go1,
         camera=head_camera(spec.settings.camera, "go1"),
+        name=spec.robot or "go1",
         frame_max_age=spec.settings.camera.max_frame_age_s,
     )
     return robot

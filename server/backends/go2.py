@@ -29,6 +29,7 @@ def build_go2(spec: BackendSpec) -> Robot:
     robot: Robot = robot_module.Go2Robot(
         go2,
         camera=camera_module.VideohubCamera(go2.domain, go2.interface),
+        name=spec.robot or "go2",
         frame_max_age=spec.settings.camera.max_frame_age_s,
     )
     return robot

@@ -29,7 +29,7 @@ def build_go2_emulator(spec: BackendSpec) -> Robot:
     robot: Robot = robot_module.Go2Robot(
         settings,
         camera=camera_module.VideohubCamera(emu.domain, "lo", max_fps=emu.videohub_fps),
-        name="go2-emulator",
+        name=spec.robot or "go2-emulator",
         frame_max_age=spec.settings.camera.max_frame_age_s,
     )
     return robot

@@ -8,6 +8,7 @@ from server.backends.emulator import emulator_entry
 from server.backends.go1 import go1_entry
 from server.backends.go2 import go2_entry
 from server.backends.go2_emulator import go2_emulator_entry
+from server.backends.robots_file import load_robots, named_entry
 from server.backends.sim import sim_entry
 from server.backends.spec import BackendEntry, BackendSpec
 from server.errors import BadRequestError
@@ -56,7 +57,8 @@ class BackendRegistry:
 
 def default_backends(settings: Settings | None = None) -> BackendRegistry:
     """The shipped backends; each imports its package only when asked. With `settings` the
-    sim offers the configured course folders and files too (`server.courses`)."""
+    sim offers the configured course folders and files too (`server.courses`), and the robots
+    file's named robots follow the shipped ones (RobotsFileError when it is invalid)."""
     registry = BackendRegistry()
     for entry in (
         sim_entry(settings),
@@ -66,4 +68,9 @@ def default_backends(settings: Settings | None = None) -> BackendRegistry:
         go2_emulator_entry(),
     ):
         registry.register(entry)
+    path = settings.resolved_robots_file if settings is not None else None
+    if path is not None:
+        shipped = {entry.name: entry for entry in registry.entries()}
+        for robot in load_robots(path, reserved=frozenset(shipped)):
+            registry.register(named_entry(shipped[robot.kind], robot))
     return registry

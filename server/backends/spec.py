@@ -42,6 +42,8 @@ class BackendSpec:
     #: who ends the episode as a success (server.runner.goal): the sim stops at the goal only
     #: for its referee
     success: str = "referee"
+    #: a named robot's name (for its messages); None: the backend's own
+    robot: str | None = None
 
 
 RobotFactory = Callable[[BackendSpec], Robot]
@@ -49,6 +51,10 @@ RobotFactory = Callable[[BackendSpec], Robot]
 
 def _never(spec: BackendSpec) -> bool:
     return False
+
+
+def _as_configured(settings: Settings) -> Settings:
+    return settings
 
 
 @dataclass(slots=True)
@@ -69,3 +75,10 @@ class BackendEntry:
     pushes_frames: Callable[[BackendSpec], bool] = _never
     #: the skill table this robot executes (None: any; the Go2's firmware offers only `go2`)
     skill_table: str | None = None
+    #: the shipped backend this robot is one of (a named robot's kind; else its own name)
+    kind: str = ""
+    #: the service's settings as this robot sees them (a named robot's connection and camera)
+    settings_for: Callable[[Settings], Settings] = _as_configured
+
+    def __post_init__(self) -> None:
+        self.kind = self.kind or self.name

@@ -22,12 +22,15 @@ def settings_with(
     port: int | None = None,
     data_dir: Path | None = None,
     foxglove_port: int | None = None,
+    robots: Path | None = None,
 ) -> Settings:
     """The configured settings with the command-line overrides on top."""
     base = load_settings()
     overrides: dict[str, Any] = {}
     if data_dir is not None:
         overrides["data_dir"] = data_dir
+    if robots is not None:
+        overrides["robots_file"] = robots
     given = (("host", host), ("port", port), ("foxglove_port", foxglove_port))
     server = {k: v for k, v in given if v is not None}
     updated = base.model_copy(update=overrides)
@@ -43,6 +46,9 @@ def serve(
     foxglove_port: int = typer.Option(
         None, "--foxglove-port", help="Also serve a live Foxglove view on this port (off).", min=0
     ),
+    robots: Path = typer.Option(
+        None, "--robots", help="Robots file: named robots (default DATA_DIR/robots.toml)."
+    ),
 ) -> None:
     """Run the service: REST + WebSocket API, the dashboard and the MCP tools at /mcp."""
     import uvicorn
@@ -51,8 +57,11 @@ def serve(
     from server.api.ws import UVICORN_WS_OPTIONS
     from server.logs import configure
 
-    settings = settings_with(host=host, port=port, data_dir=data_dir, foxglove_port=foxglove_port)
+    settings = settings_with(
+        host=host, port=port, data_dir=data_dir, foxglove_port=foxglove_port, robots=robots
+    )
     settings.data_dir.mkdir(parents=True, exist_ok=True)
+    named = check_robots(settings)
     token, notice = token_notice(settings)
     configure(settings.log_level, settings.log_format, secrets=secrets_of(settings, token))
     check_database(settings)
@@ -60,6 +69,8 @@ def serve(
     url = f"http://{shown_host}:{settings.server.port}/"
     typer.echo(f"vlmpc dashboard: {url}   API docs: {url}docs")
     typer.echo(notice)
+    if named:
+        typer.echo(f"robots from {settings.resolved_robots_file}: {', '.join(named)}")
     if settings.server.foxglove_port:
         typer.echo(f"Foxglove live view: ws://{shown_host}:{settings.server.foxglove_port}")
     config = uvicorn.Config(
@@ -123,6 +134,20 @@ def secrets_of(settings: Settings, token: str) -> list[str]:
     # the providers' own key variables, read when the settings give no key
     found += [os.environ.get(name, "") for name in KEY_ENV_VARS]
     return [s for s in found if s]
+
+
+def check_robots(settings: Settings) -> list[str]:
+    """The robots file's robots as `name (kind)`, or exit 2 with what is wrong in it."""
+    from server.backends.robots_file import RobotsFileError, load_robots
+
+    path = settings.resolved_robots_file
+    if path is None:
+        return []
+    try:
+        return [f"{r.name} ({r.kind})" for r in load_robots(path)]
+    except RobotsFileError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from exc
 
 
 def check_database(settings: Settings) -> None:

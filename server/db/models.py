@@ -52,6 +52,8 @@ class Episode(Base):
     success: Mapped[bool] = mapped_column(Boolean, default=False)
 
     backend: Mapped[str] = mapped_column(String(32))
+    #: the robot's name (a robots file's; a shipped backend's is its kind)
+    robot: Mapped[str] = mapped_column(String(32), index=True)
     course: Mapped[str | None] = mapped_column(String(64))
     location: Mapped[str | None] = mapped_column(String(200))
     method: Mapped[str] = mapped_column(String(32), index=True)

@@ -48,6 +48,7 @@ async def list_episodes(
     method: str | None = None,
     course: str | None = None,
     backend: str | None = None,
+    robot: str | None = None,
     limit: int = 50,
     offset: int = 0,
 ) -> Sequence[Episode]:
@@ -57,6 +58,7 @@ async def list_episodes(
         (Episode.method, method),
         (Episode.course, course),
         (Episode.backend, backend),
+        (Episode.robot, robot),
     ):
         if value is not None:
             query = query.where(column == value)

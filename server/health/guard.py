@@ -97,7 +97,7 @@ class TrialGuard:
     def _alert(self, check: str, action: str, message: str) -> None:
         event = RobotAlertEvent(
             episode_id=self.runner.id,
-            backend=self.runner.config.backend,
+            backend=self.runner.config.robot_name,
             check=check,
             action=action,
             message=message,

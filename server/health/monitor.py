@@ -322,6 +322,7 @@ class HealthMonitor:
         method = method or self._default_method()
         base: dict[str, Any] = {
             "name": entry.name,
+            "backend": entry.kind,
             "physical": entry.physical,
             "description": entry.description,
             "available": entry.available(),

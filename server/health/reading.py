@@ -7,6 +7,7 @@ backends) has a health view: its link through `LinkedRobot.figures()`, its camer
 
 from __future__ import annotations
 
+import asyncio
 import logging
 from dataclasses import dataclass
 
@@ -94,24 +95,33 @@ def read(
 
 
 async def open_and_read(robot: LinkedRobot, settings: HealthSettings) -> Reading:
-    """Connect the link and start the camera (each failure kept, not raised), then read.
+    """Connect the link and start the camera at once (each failure kept, not raised), then read.
 
     Waits for the first state (the driver's connect) and for the camera's first frame, so
     battery, posture and depth are known when it returns.
     """
-    link_error = camera_error = None
-    try:
-        await robot.driver.connect()
-    except RobotError as exc:
-        link_error = str(exc)
-    if robot.camera is not None:
+
+    async def link() -> str | None:
+        try:
+            await robot.driver.connect()
+        except RobotError as exc:
+            return str(exc)
+        return None
+
+    async def camera() -> str | None:
+        if robot.camera is None:
+            return None
         try:
             await robot.start_camera()
             await robot.camera.latest(
                 settings.camera_max_age_s, first_frame_within=settings.first_frame_timeout_s
             )
         except RobotError as exc:
-            camera_error = str(exc)
+            return str(exc)
+        return None
+
+    # Side by side: a robot that is off fails both, and a refusal should not take their sum.
+    link_error, camera_error = await asyncio.gather(link(), camera())
     return read(robot, link_error, camera_error)
 
 

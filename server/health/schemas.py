@@ -41,7 +41,8 @@ class CameraFigures(BaseModel):
 
 
 class RobotHealth(BaseModel):
-    name: str
+    name: str = Field(description="The robot's name (a shipped backend's, or a robots file's).")
+    backend: str = Field(description="Its kind: sim, go1, emulator, go2, go2-emulator.")
     physical: bool
     description: str
     available: bool

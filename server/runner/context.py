@@ -22,12 +22,19 @@ from server.state import EpisodeState
 @dataclass(frozen=True, slots=True)
 class EpisodeConfig:
     id: str
+    #: the robot's kind (a shipped backend's name: sim, go1, emulator, go2, go2-emulator)
     backend: str
     method: str
     model: str | None
     budget_s: float
     override: bool
     physical: bool
+    #: the robot's name (a robots file's, or its kind's for a shipped backend)
+    robot: str = ""
+
+    @property
+    def robot_name(self) -> str:
+        return self.robot or self.backend
 
 
 @dataclass(frozen=True, slots=True)

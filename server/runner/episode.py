@@ -203,7 +203,7 @@ class EpisodeRunner:
     # ----------------------------------------------------------------- the loop
     async def run(self) -> None:
         """The whole episode; never raises (the outcome is in `state` and `end_reason`)."""
-        bind_episode(self.id)
+        bind_episode(self.id, self.config.robot_name)
         try:
             await self.robot.connect()
             self.robot.add_fault_listener(self._robot_fault)

@@ -113,8 +113,9 @@ class EpisodeManager:
     # ----------------------------------------------------------------- creation
     async def create(self, request: EpisodeCreate) -> Episode:
         d = self.settings.defaults
-        backend_name = request.backend or d.backend
-        entry = self.backends.get(backend_name)
+        robot_name = request.robot_name() or d.backend
+        entry = self.backends.get(robot_name)
+        backend_name = entry.kind
         course: str | None = request.course
         if entry.needs_course and course is None:
             course = d.course
@@ -133,8 +134,8 @@ class EpisodeManager:
         )
         success = effective_mode(request.success or self.settings.runner.success, backend_name)
 
-        async with self._lock, self._held(backend_name, entry.physical):
-            self._check_capacity(backend_name, entry.physical)
+        async with self._lock, self._held(robot_name, entry.physical):
+            self._check_capacity(robot_name, entry.physical)
             built = self.planners.build(
                 PlannerSpec(
                     method=method,
@@ -154,18 +155,19 @@ class EpisodeManager:
                     location=request.location,
                     seed=seed,
                     realtime=request.realtime,
-                    settings=self.settings,
+                    settings=self.settings,  # the entry's factory applies the robot's own
                     on_frame=live.offer,
                     success=success,
                 )
                 live.pushed = entry.pushes_frames(spec)
                 robot = entry.factory(spec)
-                await self._preflight(robot, backend_name, entry.physical, method)
+                await self._preflight(robot, robot_name, entry.physical, method)
                 episode = Episode(
                     id=episode_id,
                     created_at=repo.utcnow(),
                     state=EpisodeState.CREATED.value,
                     backend=backend_name,
+                    robot=robot_name,
                     course=course,
                     location=request.location,
                     method=method,
@@ -205,6 +207,7 @@ class EpisodeManager:
                     budget_s=budget,
                     override=request.override,
                     physical=entry.physical,
+                    robot=robot_name,
                 ),
                 robot,
                 built.planner,
@@ -215,7 +218,7 @@ class EpisodeManager:
                 self.metrics,
                 live,
                 caps,
-                goal_hook_for(success, backend_name, self.settings),
+                goal_hook_for(success, backend_name, entry.settings_for(self.settings)),
             )
             task = asyncio.create_task(self._drive(runner, built), name=f"episode-{episode_id}")
             self._active[episode_id] = Active(runner, task, built, entry.physical)
@@ -244,9 +247,9 @@ class EpisodeManager:
         self.health.ensure_running()
         return asyncio.create_task(guard.run(), name=f"episode-{runner.id}-guard")
 
-    def _robot_in_use(self, backend: str) -> tuple[str, Robot] | None:
+    def _robot_in_use(self, robot: str) -> tuple[str, Robot] | None:
         for episode_id, active in self._active.items():
-            if active.physical and active.runner.config.backend == backend:
+            if active.physical and active.runner.config.robot_name == robot:
                 return episode_id, active.runner.robot
         return None
 
@@ -272,13 +275,12 @@ class EpisodeManager:
                 )
         return CapMeter(caps, price)
 
-    def _check_capacity(self, backend: str, physical: bool) -> None:
+    def _check_capacity(self, robot: str, physical: bool) -> None:
         if physical:
-            for episode_id, active in self._active.items():
-                if active.runner.config.backend == backend:
-                    raise ConflictError(
-                        f"the {backend} robot is busy with episode {episode_id} (single life)"
-                    )
+            if (in_use := self._robot_in_use(robot)) is not None:
+                raise ConflictError(
+                    f"the {robot} robot is busy with episode {in_use[0]} (single life)"
+                )
             return
         simulated = sum(1 for a in self._active.values() if not a.physical)
         if simulated >= self.settings.runner.max_sim_episodes:
@@ -345,7 +347,7 @@ class EpisodeManager:
             await self._require(episode_id)
             return
         if estop and runner.config.physical:
-            self.health.note_estop(runner.config.backend)
+            self.health.note_estop(runner.config.robot_name)
         await runner.stop(estop=estop)
 
     async def mark_success(self, episode_id: str) -> None:

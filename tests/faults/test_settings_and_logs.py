@@ -3,6 +3,7 @@ with its name, and structured logs that carry the episode and step ids."""
 
 from __future__ import annotations
 
+import asyncio
 import io
 import json
 import logging
@@ -13,7 +14,7 @@ import pytest
 from typer.testing import CliRunner
 
 from server.cli.main import app
-from server.logs import configure, episode_context
+from server.logs import bind_episode, configure, episode_context
 from server.settings import get_settings
 from tests.faults.conftest import PLANTED_KEY
 
@@ -132,3 +133,21 @@ def test_text_logs_show_the_ids() -> None:
     finally:
         restore(handler)
     assert "[ep9/0] hello" in stream.getvalue()
+
+
+def test_log_lines_of_an_episode_name_its_robot() -> None:
+    stream = io.StringIO()
+    handler = configure("info", "text", stream=stream)
+    log = logging.getLogger("vlmpc.test")
+
+    async def episode() -> None:
+        bind_episode("ep7", "go1-lab")
+        log.info("walking")
+
+    try:
+        asyncio.run(episode())  # a task's context, as the runner's
+        log.info("after it")
+    finally:
+        restore(handler)
+    first, second = stream.getvalue().splitlines()
+    assert first.endswith("[go1-lab ep7/-] walking") and second.endswith("[-/-] after it")

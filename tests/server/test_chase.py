@@ -56,7 +56,7 @@ async def test_chase_view_follows_the_robot_and_is_rate_limited(sim_server: Live
     await server.control(episode_id, "stop")
     subscription.close()
     gone = await server.client.get(f"/api/episodes/{episode_id}/chase")
-    assert gone.status_code == 404
+    assert gone.status_code == 409
     assert "stopped" in gone.json()["detail"]
 
 

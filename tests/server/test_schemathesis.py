@@ -49,6 +49,10 @@ def test_schemathesis_finds_no_server_errors(tmp_path: Path) -> None:
                 str(per_operation),
                 "--seed",
                 "7",
+                # A start on an absent robot is refused after its pre-flight has waited for
+                # the robot (2 s) and a link process started: seconds on a loaded machine.
+                "--request-timeout",
+                "30",
                 "--no-color",
             ],
             capture_output=True,
