@@ -120,8 +120,8 @@ def test_a_red_check_disables_start_with_its_reason(
 ) -> None:
     page = robot_page
     page.goto("/#/start")
-    expect(page.locator("#in-backend option")).not_to_have_count(0)
-    page.select_option("#in-backend", "emulator")
+    expect(page.locator("#in-robot option")).not_to_have_count(0)
+    page.select_option("#in-robot", "emulator")
     page.select_option("#in-method", "offline")
     card = page.locator('#robot-panel .robot-card[data-backend="emulator"]')
     battery = card.locator('li[data-check="battery"]')

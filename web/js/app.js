@@ -8,6 +8,7 @@ import { isTyping, parseHash } from "./util.js";
 const pages = {
   episodes: () => import("./pages/episodes.js"),
   start: () => import("./pages/start.js"),
+  robots: () => import("./pages/robots.js"),
   live: () => import("./pages/live.js"),
   replay: () => import("./pages/replay.js"),
   results: () => import("./pages/results.js"),

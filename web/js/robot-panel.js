@@ -39,8 +39,35 @@ function figures(report) {
   return out;
 }
 
+const PILL = { fail: "bad", warn: "warn", ok: "ok" };
+
+/** One robot's card: name, its worst status, where the reading comes from, each check with its
+ *  message and, for a physical robot, the link's and camera's figures. `head` (nodes after the
+ *  name) and `foot` (nodes under the figures) are what a page adds: the robots page its kind,
+ *  trial and STOP. */
+export function healthCard(report, { head = null, foot = null } = {}) {
+  const status = report.status;
+  const source = SOURCE_WORD[report.source] ?? report.source;
+  return h("div", { class: `robot-card ${status}`, dataset: { backend: report.name, status } },
+    h("div", { class: "robot-head" },
+      h("strong", { class: "robot-name" }, report.name),
+      head,
+      h("span", { class: `pill ${PILL[status] || "muted"}`, dataset: { role: "status" } }, STATUS_WORD[status] || status),
+      h("span", { class: "grow" }),
+      h("span", { class: "faint" }, source)),
+    h("ul", { class: "checks-list" }, report.checks.map((c) =>
+      h("li", { class: `check ${c.status}`, dataset: { check: c.name, status: c.status } },
+        h("span", { class: `dot ${c.status}`, title: c.status }),
+        h("span", { class: "check-name" }, c.name),
+        h("span", { class: "check-msg" }, c.message)))),
+    report.physical ? h("dl", { class: "figures" }, figures(report).flatMap(([k, v]) => [h("dt", {}, k), h("dd", { class: "num" }, v)])) : null,
+    foot,
+  );
+}
+
 export class RobotPanel {
-  /** options: {only: backend name to show (else all), method, onUpdate(reports), compact} */
+  /** options: {only: backend name to show (else all), probe, method, onUpdate(reports),
+   *  onAlert(alert), decorate(report) -> {head, foot} (what a page adds to each card), id, class} */
   constructor(container, options = {}) {
     this.container = container;
     this.only = options.only || null;
@@ -48,12 +75,13 @@ export class RobotPanel {
     this.method = options.method || null;
     this.onUpdate = options.onUpdate || (() => {});
     this.onAlert = options.onAlert || (() => {});
+    this.decorate = options.decorate || (() => ({})); // report -> {head, foot}: a page's own parts
     this.reports = [];
     this.ws = null;
     this.closed = false;
     this.attempt = 0;
     this.timer = 0;
-    this.root = h("div", { class: "robot-panel", id: options.id || "robot-panel" }, h("div", { class: "faint" }, "reading robot health…"));
+    this.root = h("div", { class: options.class || "robot-panel", id: options.id || "robot-panel" }, h("div", { class: "faint" }, "reading robot health…"));
     container.append(this.root);
   }
 
@@ -159,21 +187,7 @@ export class RobotPanel {
   }
 
   card(report) {
-    const status = report.status;
-    const source = SOURCE_WORD[report.source] ?? report.source;
-    return h("div", { class: `robot-card ${status}`, dataset: { backend: report.name, status } },
-      h("div", { class: "robot-head" },
-        h("strong", {}, report.name),
-        h("span", { class: `pill ${status === "fail" ? "bad" : status === "warn" ? "warn" : status === "ok" ? "ok" : "muted"}` }, STATUS_WORD[status] || status),
-        h("span", { class: "grow" }),
-        h("span", { class: "faint" }, source)),
-      h("ul", { class: "checks-list" }, report.checks.map((c) =>
-        h("li", { class: `check ${c.status}`, dataset: { check: c.name, status: c.status } },
-          h("span", { class: `dot ${c.status}`, title: c.status }),
-          h("span", { class: "check-name" }, c.name),
-          h("span", { class: "check-msg" }, c.message)))),
-      report.physical ? h("dl", { class: "figures" }, figures(report).flatMap(([k, v]) => [h("dt", {}, k), h("dd", { class: "num" }, v)])) : null,
-    );
+    return healthCard(report, this.decorate(report));
   }
 
   close() {

@@ -9,6 +9,7 @@ const shell = {
   active: [], // active episodes, newest first: [{id, state, ...}]
   focus: null, // the episode the current page is about: {id, state}
   stopListeners: new Set(),
+  activeListeners: new Set(),
 };
 window.vlmpc = shell; // for operators poking at the console and for the browser tests
 
@@ -22,6 +23,13 @@ export function setFocusEpisode(episode) {
 export function onStop(listener) {
   shell.stopListeners.add(listener);
   return () => shell.stopListeners.delete(listener);
+}
+
+/** Pages hear the running episodes each time the shell reads them (every 2.5 s, and after a
+ *  stop), so a page that shows them needs no poll of its own. */
+export function onActive(listener) {
+  shell.activeListeners.add(listener);
+  return () => shell.activeListeners.delete(listener);
 }
 
 function stopTargets() {
@@ -67,6 +75,21 @@ export async function stopNow(kind = "stop") {
   refreshActive();
 }
 
+/** STOP for one episode, wherever it is shown (a robot's card): POST …/stop, the same toast
+ *  and listeners as the header's STOP; the episode as the service answered, or null. */
+export async function stopEpisode(id) {
+  const t0 = performance.now();
+  let episode = null;
+  try {
+    episode = await control(id, "stop");
+    stopped(episode, "stop", t0);
+  } catch (exc) {
+    toast(`STOP ${id.slice(0, 8)} failed: ${exc.message}`, exc.status === 409 ? "" : "bad");
+  }
+  refreshActive();
+  return episode;
+}
+
 /** The running episodes, as the service knows them; the top bar's status follows. */
 export async function refreshActive() {
   try {
@@ -77,6 +100,7 @@ export async function refreshActive() {
       if (seen && !ACTIVE.has(seen.state)) shell.focus.state = seen.state;
     }
     setServer(true);
+    for (const listener of shell.activeListeners) listener(shell.active);
   } catch (exc) {
     setServer(false, exc.message);
   }

@@ -1,4 +1,4 @@
-// Start a trial: every choice comes from the service (backends, courses, methods, models); the
+// Start a trial: every choice comes from the service (robots, courses, methods, models); the
 // API's own validation is the source of truth, and each of its errors is shown by its field.
 
 import { ApiError, api } from "../api.js";
@@ -11,6 +11,18 @@ const HISTORY = [
   ["budget:20000", "images within a token budget"],
 ];
 
+// the request's field that names the robot, and the names the API may give its errors under
+const ROBOT_FIELD = "backend";
+const ROBOT_ERRORS = new Set(["robot", "backend"]);
+
+/** "emulator (real robot)", "lab-a · emulator (real robot)": a robot named after its kind
+ *  shows the name alone. */
+function robotLabel(entry) {
+  const kind = entry.kind || entry.name;
+  const what = `${entry.name}${kind !== entry.name ? ` · ${kind}` : ""}${entry.physical ? " (real robot)" : ""}`;
+  return entry.available ? what : `${what} — not installed`;
+}
+
 function field(name, label, control, hint = "", wide = false) {
   return h(
     "div",
@@ -22,9 +34,10 @@ function field(name, label, control, hint = "", wide = false) {
   );
 }
 
-export function mount(view) {
+export function mount(view, route) {
+  const wanted = route && route.query ? route.query.get("robot") : null; // #/start?robot=NAME
   const els = {
-    backend: h("select", { id: "in-backend", name: "backend" }),
+    robot: h("select", { id: "in-robot", name: "robot" }),
     course: h("select", { id: "in-course", name: "course" }),
     location: h("input", { id: "in-location", name: "location", placeholder: "e.g. lab corridor, couch run" }),
     method: h("select", { id: "in-method", name: "method" }),
@@ -53,7 +66,7 @@ export function mount(view) {
   const form = h(
     "form",
     { class: "form", novalidate: true, id: "start-form", onsubmit: (e) => { e.preventDefault(); send(); } },
-    field("backend", "Backend", els.backend, "sim runs a MuJoCo course; go1 moves the real robot"),
+    field("robot", "Robot", els.robot, "sim runs a MuJoCo course; a real robot (or its emulator) runs where it stands"),
     h("div", { class: "field", id: "where" }),
     field("method", "Method", els.method, methodHint, false),
     field("model", "Model", els.model, modelHint),
@@ -90,7 +103,8 @@ export function mount(view) {
 
   function showErrors(exc) {
     const unplaced = [];
-    for (const [name, message] of Object.entries(exc.fields || {})) {
+    for (const [named, message] of Object.entries(exc.fields || {})) {
+      const name = ROBOT_ERRORS.has(named) ? "robot" : named;
       const box = view.querySelector(`#err-${CSS.escape(name)}`);
       if (box && box.offsetParent !== null) {
         box.textContent = message;
@@ -108,9 +122,9 @@ export function mount(view) {
   }
 
   function body() {
-    const backend = backends.find((b) => b.name === els.backend.value);
+    const backend = backends.find((b) => b.name === els.robot.value);
     const sim = backend && !backend.physical;
-    const out = { backend: els.backend.value || undefined, method: els.method.value || undefined };
+    const out = { [ROBOT_FIELD]: els.robot.value || undefined, method: els.method.value || undefined };
     if (sim) out.course = els.course.value || undefined;
     else if (els.location.value.trim()) out.location = els.location.value.trim();
     for (const name of ["model", "history", "task", "skill_table"]) {
@@ -148,19 +162,19 @@ export function mount(view) {
     }
   }
 
-  // The robot panel shows the chosen backend; its red checks are the pre-flight's: Start waits.
+  // The robot panel shows the chosen robot; its red checks are the pre-flight's: Start waits.
   const robots = new RobotPanel(robotBody, { onUpdate: () => syncStart() });
   function syncStart() {
-    const reasons = robots.blockers(els.backend.value);
+    const reasons = robots.blockers(els.robot.value);
     submit.disabled = sending || reasons.length > 0;
     submit.title = reasons.length ? `Blocked by the pre-flight: ${reasons.join("; ")}` : "";
     blocked.classList.toggle("hidden", !reasons.length);
-    blocked.replaceChildren(...(reasons.length ? [h("strong", {}, `Start is blocked on ${els.backend.value}: `), reasons.join("; ")] : []));
+    blocked.replaceChildren(...(reasons.length ? [h("strong", {}, `Start is blocked on ${els.robot.value}: `), reasons.join("; ")] : []));
   }
 
   function syncBackend() {
-    const backend = backends.find((b) => b.name === els.backend.value);
-    robots.setOnly(els.backend.value);
+    const backend = backends.find((b) => b.name === els.robot.value);
+    robots.setOnly(els.robot.value);
     robots.setProbe(backend && backend.physical ? backend.name : "");
     syncStart();
     const where = form.querySelector("#where");
@@ -182,7 +196,7 @@ export function mount(view) {
   }
 
   function syncCourse() {
-    const backend = backends.find((b) => b.name === els.backend.value);
+    const backend = backends.find((b) => b.name === els.robot.value);
     const hint = courseField.querySelector(".hint") || h("div", { class: "hint", id: "hint-course" });
     const info = courses.get(els.course.value);
     const count = backend && backend.courses.length ? `${backend.courses.length} courses` : "";
@@ -207,8 +221,9 @@ export function mount(view) {
       backends = b;
       courses = new Map(c.map((x) => [x.name, x]));
       methods = m;
-      els.backend.replaceChildren(...b.map((x) => h("option", { value: x.name, disabled: !x.available }, `${x.name}${x.physical ? " (real robot)" : ""}${x.available ? "" : " — not installed"}`)));
-      els.backend.value = (b.find((x) => x.name === "sim" && x.available) || b.find((x) => x.available) || {}).name || "";
+      els.robot.replaceChildren(...b.map((x) => h("option", { value: x.name, disabled: !x.available }, robotLabel(x))));
+      const first = b.find((x) => x.name === wanted && x.available) || b.find((x) => x.name === "sim" && x.available) || b.find((x) => x.available);
+      els.robot.value = (first || {}).name || "";
       els.method.replaceChildren(...m.map((x) => h("option", { value: x.name, selected: x.default }, `${x.name}${x.uses_model ? "" : " · no model"}`)));
       models.replaceChildren(...md.map((x) => h("option", { value: x.spec }, x.default ? "default" : "")));
       const preset = md.find((x) => x.default);
@@ -221,7 +236,7 @@ export function mount(view) {
     }
   }
 
-  els.backend.addEventListener("change", syncBackend);
+  els.robot.addEventListener("change", syncBackend);
   els.method.addEventListener("change", syncMethod);
   els.course.addEventListener("change", syncCourse);
   load();

@@ -1,0 +1,64 @@
+"""The robots page (`#/robots`) in headless Chromium against a real service: a card per robot of
+`GET /api/robots` with its status and checks, the simulator's card counting its episodes, and —
+with named robots from a robots file and a Go1 course emulator on loopback — a trial's card with
+its own STOP, which stops that trial alone.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import httpx
+from playwright.sync_api import Page, expect
+
+from tests.web.conftest import LiveService, screenshot
+
+
+def robots_of(service: LiveService) -> list[dict[str, Any]]:
+    """`GET /api/robots` without the token: reading it then probes no robot."""
+    with httpx.Client(base_url=service.url, timeout=30.0) as plain:
+        response = plain.get("/api/robots")
+    response.raise_for_status()
+    robots: list[dict[str, Any]] = response.json()
+    return robots
+
+
+def card(page: Page, name: str) -> Any:
+    return page.locator(f'#robots-grid .robot-card[data-backend="{name}"]')
+
+
+def test_the_page_lists_every_robot_with_its_status_and_counts_the_sim_episodes(
+    page: Page, service: LiveService
+) -> None:
+    robots = robots_of(service)
+    assert {"sim", "go1", "emulator"} <= {r["name"] for r in robots}
+    page.goto("/#/robots")
+    expect(page.locator('.nav a[data-nav="robots"]')).to_have_class(re.compile(r"\bactive\b"))
+    expect(page.locator("#robots-grid .robot-card")).to_have_count(len(robots))
+    for robot in robots:
+        shown = card(page, robot["name"])
+        expect(shown).to_have_attribute("data-status", robot["status"])
+        expect(shown.locator(".robot-name")).to_have_text(robot["name"])
+        for check in robot["checks"]:
+            item = shown.locator(f'li[data-check="{check["name"]}"]')
+            expect(item).to_have_attribute("data-status", check["status"])
+        # no trial runs anywhere: no card has a STOP of its own
+        expect(shown.locator("button.stop-card")).to_have_count(0)
+    sim = card(page, "sim")
+    expect(sim.locator(".sim-count")).to_have_text("0 simulated episodes running")
+
+    # a simulated episode is counted and linked on the sim card, with no STOP of its own there
+    episode = service.start_episode(
+        backend="sim", course="indoor-1", method="random", budget_s=60, seed=1
+    )
+    expect(sim.locator(".sim-count")).to_have_text("1 simulated episode running", timeout=15_000)
+    expect(sim.locator(f'a[href="#/episodes/{episode["id"]}"]')).to_be_visible()
+    expect(sim.locator("button.stop-card")).to_have_count(0)
+    screenshot(page, "robots")
+
+    # the header's STOP on this page stops every episode (stop-all), and the count follows
+    with page.expect_request(lambda r: r.url.endswith("/api/stop-all")):
+        page.click("#stop-global")
+    expect(sim.locator(".sim-count")).to_have_text("0 simulated episodes running", timeout=15_000)
+    assert service.episode(episode["id"])["state"] == "stopped"
