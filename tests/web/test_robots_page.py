@@ -7,12 +7,18 @@ its own STOP, which stops that trial alone.
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from typing import Any
 
 import httpx
-from playwright.sync_api import Page, expect
+import pytest
+from playwright.sync_api import Browser, Page, expect
 
-from tests.web.conftest import LiveService, screenshot
+from robot_driver.go1.emulated_health import EmulatedHealth
+from tests.web.conftest import LiveService, open_page, screenshot, serve
+from tests.web.test_robot_panel import EmulatorThread, robot_settings
+
+TERMINAL = ("succeeded", "timed_out", "stopped", "failed", "interrupted")
 
 
 def robots_of(service: LiveService) -> list[dict[str, Any]]:
@@ -62,3 +68,50 @@ def test_the_page_lists_every_robot_with_its_status_and_counts_the_sim_episodes(
         page.click("#stop-global")
     expect(sim.locator(".sim-count")).to_have_text("0 simulated episodes running", timeout=15_000)
     assert service.episode(episode["id"])["state"] == "stopped"
+
+
+@pytest.fixture(scope="module")
+def emulated_service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveService]:
+    """A service whose `emulator` robot is a Go1 course emulator on loopback (this process)."""
+    with EmulatorThread(EmulatedHealth(battery_soc=80)) as emu:
+        data_dir = tmp_path_factory.mktemp("vlmpc-robots-page")
+        yield from serve(robot_settings(data_dir, emu.port, emu.camera_url))
+
+
+@pytest.fixture
+def emulated_page(browser: Browser, emulated_service: LiveService) -> Iterator[Page]:
+    yield from open_page(browser, emulated_service.url)
+
+
+def test_a_trial_shows_on_its_robots_card_and_the_cards_stop_stops_it(
+    emulated_page: Page, emulated_service: LiveService
+) -> None:
+    page = emulated_page
+    service = emulated_service
+    robot = "emulator"
+    page.goto("/#/robots")
+    mine = card(page, robot)
+    expect(mine.locator(".robot-trial")).to_contain_text("no trial")
+    episode = service.start_episode(
+        backend=robot, method="random", budget_s=30, location="loopback bench", seed=2
+    )
+    trial = mine.locator(".robot-trial")
+    expect(trial.locator(f'a[href="#/episodes/{episode["id"]}"]')).to_be_visible(timeout=15_000)
+    expect(trial).to_contain_text("loopback bench")
+    expect(trial.locator(".badge")).to_have_text(re.compile("created|running"))
+    # the trial's own robot reads its health: link and battery from the running trial
+    expect(mine.locator('li[data-check="battery"]')).to_have_attribute(
+        "data-status", "ok", timeout=15_000
+    )
+    expect(mine.locator('li[data-check="link"]')).to_have_attribute("data-status", "ok")
+    # only the busy robot has a STOP of its own
+    expect(page.locator("#robots-grid button.stop-card")).to_have_count(1)
+    screenshot(page, "robots-trial")
+    # the card's STOP stops this trial, not every episode (that is the header's stop-all)
+    path = f"/api/episodes/{episode['id']}/stop"
+    with page.expect_request(lambda r: r.method == "POST" and r.url.endswith(path)):
+        trial.locator("button.stop-card").click()
+    ended = service.wait_for(episode["id"], lambda e: e["state"] in TERMINAL)
+    assert ended["state"] == "stopped", ended
+    expect(trial.locator("button.stop-card")).to_have_count(0)
+    expect(trial).to_contain_text("no trial", timeout=15_000)

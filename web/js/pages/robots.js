@@ -60,11 +60,12 @@ export function mount(view) {
   async function read(id) {
     if (asked.has(id)) return;
     asked.add(id);
+    refreshActive(); // the header's count and STOP scope learn of it too
     try {
       // the episode without its steps: none comes after step 1 000 000 (the query's maximum)
       const episode = await api(`/api/episodes/${encodeURIComponent(id)}?since=1000000`);
       known.set(id, episode);
-      if (alive) panel.render();
+      if (alive) redraw();
     } catch {
       /* the active list brings it, or the next report drops it */
     }
@@ -75,7 +76,7 @@ export function mount(view) {
     button.textContent = "Stopping…";
     const ended = await stopEpisode(episode.id);
     if (ended) known.set(ended.id, ended);
-    if (alive) panel.render();
+    if (alive) redraw();
   }
 
   /** The card's trial box, kept per robot so that a re-render does not swap its STOP from under
@@ -104,6 +105,11 @@ export function mount(view) {
     const progress = `${fmtNum(episode.skill_seconds, 1)} / ${fmtNum(episode.budget_s, 0)} s`;
     const nodes = [h("div", { class: "row" },
       badge(episode.state), live, h("span", {}, where(episode)), h("span", { class: "faint" }, `${episode.method} · ${progress}`))];
+    if (report.method && report.method !== episode.method) {
+      // the channel judges every robot for one method (the service's default here); the
+      // trial's own view (its live page) judges its robot for the trial's method
+      nodes.push(h("div", { class: "faint judged" }, `checks judged for ${report.method}; the trial's page judges them for ${episode.method}`));
+    }
     if (ACTIVE.has(episode.state)) {
       const button = h("button", {
         class: "stop-card", type: "button", dataset: { episode: episode.id },
@@ -112,7 +118,7 @@ export function mount(view) {
       }, "STOP");
       nodes.push(button);
     }
-    return { key: `${episode.id}:${episode.state}:${progress}`, nodes };
+    return { key: `${episode.id}:${episode.state}:${progress}:${report.method}`, nodes };
   }
 
   function simTrials(report) {
@@ -135,6 +141,11 @@ export function mount(view) {
     onUpdate: () => summary(),
   });
 
+  function redraw() {
+    panel.render();
+    summary();
+  }
+
   function summary() {
     const reports = panel.reports;
     const busy = reports.filter((r) => r.physical && trialOf(r)).length;
@@ -155,18 +166,17 @@ export function mount(view) {
   const offActive = onActive((episodes) => {
     active = episodes;
     for (const e of episodes) known.set(e.id, e);
-    panel.render();
-    summary();
+    redraw();
   });
   const offStop = onStop((episode) => {
     known.set(episode.id, episode);
-    panel.render();
+    redraw();
   });
 
   api("/api/backends")
     .then((entries) => {
       backends = new Map(entries.map((e) => [e.name, e]));
-      if (alive) panel.render();
+      if (alive) redraw();
     })
     .catch(() => {});
   panel.connect();
