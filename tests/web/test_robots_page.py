@@ -18,6 +18,8 @@ from robot_driver.go1.emulated_health import EmulatedHealth
 from tests.web.conftest import LiveService, open_page, screenshot, serve
 from tests.web.test_robot_panel import EmulatorThread, robot_settings
 
+#: the start request's field that names the robot
+ROBOT_FIELD = "backend"
 TERMINAL = ("succeeded", "timed_out", "stopped", "failed", "interrupted")
 
 
@@ -115,3 +117,33 @@ def test_a_trial_shows_on_its_robots_card_and_the_cards_stop_stops_it(
     assert ended["state"] == "stopped", ended
     expect(trial.locator("button.stop-card")).to_have_count(0)
     expect(trial).to_contain_text("no trial", timeout=15_000)
+
+
+def test_the_start_form_picks_a_robot_and_a_card_link_preselects_it(
+    page: Page, service: LiveService
+) -> None:
+    with service.client() as client:
+        entries = client.get("/api/backends").json()
+    page.goto("/#/robots")
+    card(page, "emulator").locator('a[href="#/start?robot=emulator"]').click()
+    expect(page.locator('label[for="in-robot"]')).to_have_text("Robot")
+    options = page.locator("#in-robot option")
+    expect(options).to_have_count(len(entries))
+    for entry in entries:
+        kind = entry.get("kind", entry["name"])
+        expect(page.locator(f'#in-robot option[value="{entry["name"]}"]')).to_contain_text(kind)
+    expect(page.locator("#in-robot")).to_have_value("emulator")
+
+    # the request names the robot chosen; the sim, unpaced, ends at once
+    page.select_option("#in-robot", "sim")
+    page.select_option("#in-method", "random")
+    page.fill("#in-budget_s", "1")
+    page.uncheck("#in-realtime")
+    starts = "/api/episodes"
+    with page.expect_request(lambda r: r.method == "POST" and r.url.endswith(starts)) as sent:
+        page.click("#start-submit")
+    body = sent.value.post_data_json
+    assert body[ROBOT_FIELD] == "sim", body
+    expect(page).to_have_url(re.compile(r"#/episodes/[0-9a-f-]+$"), timeout=15_000)
+    started = page.url.rsplit("/", 1)[1]
+    assert service.wait_for(started, lambda e: e["state"] in TERMINAL)["backend"] == "sim"
