@@ -52,7 +52,7 @@ def test_the_page_lists_every_robot_with_its_status_and_counts_the_sim_episodes(
             item = shown.locator(f'li[data-check="{check["name"]}"]')
             expect(item).to_have_attribute("data-status", check["status"])
         # no trial runs anywhere: no card has a STOP of its own
-        expect(shown.locator("button.stop-card")).to_have_count(0)
+        expect(shown.locator("button.stop-card:visible")).to_have_count(0)
     sim = card(page, "sim")
     expect(sim.locator(".sim-count")).to_have_text("0 simulated episodes running")
 
@@ -62,7 +62,7 @@ def test_the_page_lists_every_robot_with_its_status_and_counts_the_sim_episodes(
     )
     expect(sim.locator(".sim-count")).to_have_text("1 simulated episode running", timeout=15_000)
     expect(sim.locator(f'a[href="#/episodes/{episode["id"]}"]')).to_be_visible()
-    expect(sim.locator("button.stop-card")).to_have_count(0)
+    expect(sim.locator("button.stop-card:visible")).to_have_count(0)
     screenshot(page, "robots")
 
     # the header's STOP on this page stops every episode (stop-all), and the count follows
@@ -94,6 +94,11 @@ def test_a_trial_shows_on_its_robots_card_and_the_cards_stop_stops_it(
     page.goto("/#/robots")
     mine = card(page, robot)
     expect(mine.locator(".robot-trial")).to_contain_text("no trial")
+    # reading idle robots (the token is the page's, from loopback) probes the idle emulator
+    expect(mine.locator('li[data-check="link"]')).to_have_attribute("data-status", "unknown")
+    page.check("#robots-probe")
+    expect(mine.locator('li[data-check="battery"]')).to_contain_text("80 %", timeout=20_000)
+    expect(mine.locator(".robot-head")).to_contain_text("probed")
     episode = service.start_episode(
         backend=robot, method="random", budget_s=30, location="loopback bench", seed=2
     )
@@ -107,15 +112,15 @@ def test_a_trial_shows_on_its_robots_card_and_the_cards_stop_stops_it(
     )
     expect(mine.locator('li[data-check="link"]')).to_have_attribute("data-status", "ok")
     # only the busy robot has a STOP of its own
-    expect(page.locator("#robots-grid button.stop-card")).to_have_count(1)
+    expect(page.locator("#robots-grid button.stop-card:visible")).to_have_count(1)
     screenshot(page, "robots-trial")
     # the card's STOP stops this trial, not every episode (that is the header's stop-all)
     path = f"/api/episodes/{episode['id']}/stop"
     with page.expect_request(lambda r: r.method == "POST" and r.url.endswith(path)):
-        trial.locator("button.stop-card").click()
+        trial.locator("button.stop-card:visible").click()
     ended = service.wait_for(episode["id"], lambda e: e["state"] in TERMINAL)
     assert ended["state"] == "stopped", ended
-    expect(trial.locator("button.stop-card")).to_have_count(0)
+    expect(trial.locator("button.stop-card:visible")).to_have_count(0)
     expect(trial).to_contain_text("no trial", timeout=15_000)
 
 

@@ -10,7 +10,7 @@ import { ACTIVE, badge, fmtNum, h, toast } from "../util.js";
 const SIM_LISTED = 6; // simulated episodes linked on the sim card; the rest are counted
 
 /** The robot an episode runs on: `robot` where the service names it, else its backend. */
-export function robotOf(episode) {
+function robotOf(episode) {
   return episode.robot || episode.backend;
 }
 
@@ -48,13 +48,17 @@ export function mount(view) {
     h("section", { class: "panel" }, grid),
   );
 
+  /** The trial running on a real robot: the one its report names, else a running episode on
+   *  it (the report is up to a sample old), each as its newest copy. */
   function trialOf(report) {
     if (report.episode_id) {
       const episode = known.get(report.episode_id);
       if (episode && ACTIVE.has(episode.state)) return episode;
       if (!episode) read(report.episode_id);
     }
-    return active.find((e) => robotOf(e) === report.name) || null;
+    const listed = active.find((e) => robotOf(e) === report.name);
+    const newest = listed && known.get(listed.id);
+    return newest && ACTIVE.has(newest.state) ? newest : null;
   }
 
   async function read(id) {
@@ -64,34 +68,55 @@ export function mount(view) {
     try {
       // the episode without its steps: none comes after step 1 000 000 (the query's maximum)
       const episode = await api(`/api/episodes/${encodeURIComponent(id)}?since=1000000`);
-      known.set(id, episode);
+      remember(episode);
       if (alive) redraw();
     } catch {
       /* the active list brings it, or the next report drops it */
     }
   }
 
-  async function stop(episode, button) {
+  /** Keep the newest copy of an episode; a terminal state is final, so an older list that
+   *  still has it running does not bring it back. */
+  function remember(episode) {
+    const had = known.get(episode.id);
+    if (had && !ACTIVE.has(had.state) && ACTIVE.has(episode.state)) return;
+    known.set(episode.id, episode);
+  }
+
+  async function stop(box) {
+    const id = box.dataset.episode;
+    if (!id) return;
+    const button = box.querySelector("button.stop-card");
     button.disabled = true;
     button.textContent = "Stopping…";
-    const ended = await stopEpisode(episode.id);
-    if (ended) known.set(ended.id, ended);
+    const ended = await stopEpisode(id);
+    if (ended) remember(ended);
+    button.disabled = false;
+    button.textContent = "STOP";
     if (alive) redraw();
   }
 
-  /** The card's trial box, kept per robot so that a re-render does not swap its STOP from under
-   *  a click; rebuilt only when the trial (or its state, or its progress) changes. */
+  /** The card's trial box, kept per robot with its STOP button, so that neither a new sample
+   *  nor the trial's progress swaps the button from under a click; the text beside it is
+   *  rebuilt when what it says changes. */
   function trialBox(report) {
     let box = trials.get(report.name);
     if (!box) {
-      box = h("div", { class: "robot-trial", dataset: { robot: report.name } });
+      const info = h("div", { class: "trial-info" });
+      const button = h("button", { class: "stop-card hidden", type: "button", onclick: () => stop(box) }, "STOP");
+      box = h("div", { class: "robot-trial", dataset: { robot: report.name } }, info, button);
       trials.set(report.name, box);
     }
+    const [info, button] = box.children;
     const content = report.physical ? physicalTrial(report) : simTrials(report);
-    if (box.dataset.key !== content.key) {
-      box.dataset.key = content.key;
-      box.replaceChildren(...content.nodes);
+    if (info.dataset.key !== content.key) {
+      info.dataset.key = content.key;
+      info.replaceChildren(...content.nodes);
     }
+    const running = content.episode && ACTIVE.has(content.episode.state) ? content.episode.id : "";
+    box.dataset.episode = running;
+    button.classList.toggle("hidden", !running);
+    button.title = running ? `Stop ${running.slice(0, 8)} on ${report.name}: the robot stands still at once` : "";
     return box;
   }
 
@@ -99,7 +124,7 @@ export function mount(view) {
     const episode = trialOf(report);
     if (!episode) {
       const start = h("a", { href: `#/start?robot=${encodeURIComponent(report.name)}` }, "start a trial");
-      return { key: "idle", nodes: [h("span", { class: "faint" }, "no trial · "), start] };
+      return { key: "idle", episode: null, nodes: [h("span", { class: "faint" }, "no trial · "), start] };
     }
     const live = h("a", { class: "trial-link", href: `#/episodes/${episode.id}` }, episode.id.slice(0, 8));
     const progress = `${fmtNum(episode.skill_seconds, 1)} / ${fmtNum(episode.budget_s, 0)} s`;
@@ -110,15 +135,7 @@ export function mount(view) {
       // trial's own view (its live page) judges its robot for the trial's method
       nodes.push(h("div", { class: "faint judged" }, `checks judged for ${report.method}; the trial's page judges them for ${episode.method}`));
     }
-    if (ACTIVE.has(episode.state)) {
-      const button = h("button", {
-        class: "stop-card", type: "button", dataset: { episode: episode.id },
-        title: `Stop ${episode.id.slice(0, 8)} on ${report.name}: the robot stands still at once`,
-        onclick: () => stop(episode, button),
-      }, "STOP");
-      nodes.push(button);
-    }
-    return { key: `${episode.id}:${episode.state}:${progress}:${report.method}`, nodes };
+    return { key: `${episode.id}:${episode.state}:${progress}:${report.method}`, episode, nodes };
   }
 
   function simTrials(report) {
@@ -128,7 +145,8 @@ export function mount(view) {
     const links = mine.slice(0, SIM_LISTED).map((e) =>
       h("a", { href: `#/episodes/${e.id}`, title: `${e.state} · ${e.method}` }, `${where(e)} ${e.id.slice(0, 8)}`));
     const more = mine.length > SIM_LISTED ? h("span", { class: "faint" }, `+${mine.length - SIM_LISTED} more`) : null;
-    return { key: mine.map((e) => `${e.id}:${e.state}`).join(",") || "none", nodes: [h("div", { class: "row" }, count, links, more)] };
+    const key = mine.map((e) => `${e.id}:${e.state}`).join(",") || "none";
+    return { key, episode: null, nodes: [h("div", { class: "row" }, count, links, more)] };
   }
 
   const panel = new RobotPanel(grid, {
@@ -165,11 +183,11 @@ export function mount(view) {
 
   const offActive = onActive((episodes) => {
     active = episodes;
-    for (const e of episodes) known.set(e.id, e);
+    for (const e of episodes) remember(e);
     redraw();
   });
   const offStop = onStop((episode) => {
-    known.set(episode.id, episode);
+    remember(episode);
     redraw();
   });
 
