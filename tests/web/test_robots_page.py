@@ -19,7 +19,9 @@ from tests.web.conftest import LiveService, open_page, screenshot, serve
 from tests.web.test_robot_panel import EmulatorThread, robot_settings
 
 #: the start request's field that names the robot
-ROBOT_FIELD = "backend"
+ROBOT_FIELD = "robot"
+#: the robots file's name for the emulated Go1
+NAMED = "bench-go1"
 TERMINAL = ("succeeded", "timed_out", "stopped", "failed", "interrupted")
 
 
@@ -74,10 +76,18 @@ def test_the_page_lists_every_robot_with_its_status_and_counts_the_sim_episodes(
 
 @pytest.fixture(scope="module")
 def emulated_service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveService]:
-    """A service whose `emulator` robot is a Go1 course emulator on loopback (this process)."""
+    """A service whose robots file names a Go1 course emulator on loopback (this process)
+    `bench-go1`, beside the shipped robots."""
     with EmulatorThread(EmulatedHealth(battery_soc=80)) as emu:
         data_dir = tmp_path_factory.mktemp("vlmpc-robots-page")
-        yield from serve(robot_settings(data_dir, emu.port, emu.camera_url))
+        robots = data_dir / "robots.toml"
+        robots.write_text(
+            f'[[robot]]\nname = "{NAMED}"\nkind = "emulator"\nport = {emu.port}\n'
+            f'camera = "{emu.camera_url}"\ndepth = false\n',
+            "utf-8",
+        )
+        settings = robot_settings(data_dir, emu.port, emu.camera_url)
+        yield from serve(settings.model_copy(update={"robots_file": robots}))
 
 
 @pytest.fixture
@@ -90,9 +100,10 @@ def test_a_trial_shows_on_its_robots_card_and_the_cards_stop_stops_it(
 ) -> None:
     page = emulated_page
     service = emulated_service
-    robot = "emulator"
+    robot = NAMED
     page.goto("/#/robots")
     mine = card(page, robot)
+    expect(mine.locator(".robot-kind")).to_have_text("emulator")
     expect(mine.locator(".robot-trial")).to_contain_text("no trial")
     # reading idle robots (the token is the page's, from loopback) probes the idle emulator
     expect(mine.locator('li[data-check="link"]')).to_have_attribute("data-status", "unknown")
@@ -100,8 +111,9 @@ def test_a_trial_shows_on_its_robots_card_and_the_cards_stop_stops_it(
     expect(mine.locator('li[data-check="battery"]')).to_contain_text("80 %", timeout=20_000)
     expect(mine.locator(".robot-head")).to_contain_text("probed")
     episode = service.start_episode(
-        backend=robot, method="random", budget_s=30, location="loopback bench", seed=2
+        robot=robot, method="random", budget_s=30, location="loopback bench", seed=2
     )
+    assert (episode["robot"], episode["backend"]) == (robot, "emulator")
     trial = mine.locator(".robot-trial")
     expect(trial.locator(f'a[href="#/episodes/{episode["id"]}"]')).to_be_visible(timeout=15_000)
     expect(trial).to_contain_text("loopback bench")

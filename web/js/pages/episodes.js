@@ -1,4 +1,4 @@
-// Episodes: newest first, filters (state, method, course, backend) kept in the hash, refreshed
+// Episodes: newest first, filters (state, method, course, robot) kept in the hash, refreshed
 // every few seconds; a row opens the live view (running) or the replay (finished).
 
 import { api } from "../api.js";
@@ -21,7 +21,7 @@ function row(e) {
     { dataset: { id: e.id, state: e.state }, onclick: () => (location.hash = href) },
     h("td", {}, badge(e.state), e.override ? h("span", { class: "faint", title: "override mode" }, " ⦿") : null),
     h("td", {}, outcome(e)),
-    h("td", {}, e.course || e.location || "—", h("span", { class: "faint" }, ` ${e.backend}`)),
+    h("td", {}, e.course || e.location || "—", h("span", { class: "faint", title: `a ${e.backend}` }, ` ${e.robot || e.backend}`)),
     h("td", {}, e.method),
     h("td", { class: "mono" }, e.model || h("span", { class: "faint" }, "—")),
     h("td", { class: "num" }, `${fmtNum(e.skill_seconds, 1)} / ${fmtNum(e.budget_s, 0)} s`),
@@ -46,7 +46,7 @@ function select(name, label, options, value) {
 
 export function mount(view, route) {
   const query = route.query;
-  const filters = Object.fromEntries(["state", "method", "course", "backend"].map((k) => [k, query.get(k) || ""]));
+  const filters = Object.fromEntries(["state", "method", "course", "robot"].map((k) => [k, query.get(k) || ""]));
   let limit = PAGE;
   let timer = 0;
   let alive = true;
@@ -86,7 +86,7 @@ export function mount(view, route) {
       select("state", "Status", STATES.map((s) => [s, s ? s.replace("_", " ") : "any"]), filters.state),
       select("method", "Method", [["", "any"], ...methods.map((m) => [m.name, m.name])], filters.method),
       select("course", "Course", [["", "any"], ...courses.map((c) => [c, c])], filters.course),
-      select("backend", "Backend", [["", "any"], ...backends.map((b) => [b.name, b.name])], filters.backend),
+      select("robot", "Robot", [["", "any"], ...backends.map((b) => [b.name, b.name])], filters.robot),
     );
     form.addEventListener("change", (e) => {
       filters[e.target.name] = e.target.value;

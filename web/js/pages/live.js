@@ -106,7 +106,7 @@ export function mount(view, route) {
     const e = msg.episode;
     st.episode = e;
     if (!robots) {
-      robots = new RobotPanel(robotBody, { only: e.backend, id: "live-robot-panel" });
+      robots = new RobotPanel(robotBody, { only: e.robot || e.backend, id: "live-robot-panel" });
       robots.setMethod(e.method);
     }
     st.steps.clear();

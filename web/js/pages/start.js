@@ -12,7 +12,7 @@ const HISTORY = [
 ];
 
 // the request's field that names the robot, and the names the API may give its errors under
-const ROBOT_FIELD = "backend";
+const ROBOT_FIELD = "robot";
 const ROBOT_ERRORS = new Set(["robot", "backend"]);
 
 /** "emulator (real robot)", "lab-a · emulator (real robot)": a robot named after its kind
