@@ -13,14 +13,14 @@ class Metrics:
         self.registry = CollectorRegistry()
         self.steps = Counter(
             "vlmpc_steps_total",
-            "Steps recorded, by method and kind (motion / no_motion).",
-            ["method", "kind"],
+            "Steps recorded, by robot, method and kind (motion / no_motion).",
+            ["robot", "method", "kind"],
             registry=self.registry,
         )
         self.model_latency = Histogram(
             "vlmpc_decision_latency_seconds",
             "Time the planner took per decision (model calls and re-asks included).",
-            ["method"],
+            ["robot", "method"],
             buckets=(0.005, 0.02, 0.1, 0.5, 1, 2, 5, 10, 30, 60),
             registry=self.registry,
         )
@@ -32,8 +32,8 @@ class Metrics:
         )
         self.episodes = Counter(
             "vlmpc_episodes_total",
-            "Episodes that ended, by outcome state.",
-            ["outcome"],
+            "Episodes that ended, by robot and outcome state.",
+            ["robot", "outcome"],
             registry=self.registry,
         )
         self.active = Gauge(

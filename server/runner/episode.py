@@ -90,7 +90,7 @@ class EpisodeRunner:
         if caps is not None:
             listeners.append(CapsListener(caps))
         if metrics is not None:
-            listeners.append(MetricsListener(metrics, config.method))
+            listeners.append(MetricsListener(metrics, config.robot_name, config.method))
         self._parts = StepParts(
             config=config,
             settings=settings,
@@ -341,7 +341,7 @@ class EpisodeRunner:
                 )
             )
         if self.metrics is not None:
-            self.metrics.episodes.labels(state.value).inc()
+            self.metrics.episodes.labels(self.config.robot_name, state.value).inc()
         self._done.set()
         if not recorded:
             await self.recorder.record_end_when_back(

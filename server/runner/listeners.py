@@ -32,19 +32,20 @@ class CapsListener(StepListener):
 
 
 class MetricsListener(StepListener):
-    """The Prometheus decision latency, tokens and steps, labelled by planner method."""
+    """The Prometheus decision latency, tokens and steps, labelled by robot and planner method."""
 
-    def __init__(self, metrics: Metrics, method: str) -> None:
+    def __init__(self, metrics: Metrics, robot: str, method: str) -> None:
         self.metrics = metrics
+        self.robot = robot
         self.method = method
 
     def decided(self, draft: StepDraft) -> None:
         assert draft.cost is not None
         usage = draft.cost.usage
-        self.metrics.model_latency.labels(self.method).observe(draft.cost.seconds)
+        self.metrics.model_latency.labels(self.robot, self.method).observe(draft.cost.seconds)
         self.metrics.tokens.labels("prompt").inc(usage.prompt_tokens)
         self.metrics.tokens.labels("completion").inc(usage.completion_tokens)
 
     def recorded(self, draft: StepDraft) -> None:
         kind = "motion" if draft.result is not None else "no_motion"
-        self.metrics.steps.labels(self.method, kind).inc()
+        self.metrics.steps.labels(self.robot, self.method, kind).inc()

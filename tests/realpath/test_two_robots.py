@@ -106,6 +106,9 @@ async def test_two_trials_at_once_one_per_robot_and_one_stop_for_both(
         for episode in started:
             ended = await server.wait_ended(episode["id"], within=30)
             assert ended["state"] == "stopped", ended["end_reason"]
+        metrics = (await server.client.get("/metrics")).text
+        for name in NAMES:
+            assert f'vlmpc_episodes_total{{outcome="stopped",robot="{name}"}} 1.0' in metrics
 
         # Each robot on to its own toy (the referee of its own emulator judges it).
         again = [await server.create(robot=name, method="offline", budget_s=40) for name in NAMES]

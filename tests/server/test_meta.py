@@ -32,8 +32,8 @@ async def test_metrics_count_steps_and_outcomes(server: LiveServer, lab: Lab) ->
     created = await server.create()
     await server.wait_ended(created["id"])
     text = (await server.client.get("/metrics")).text
-    assert 'vlmpc_steps_total{kind="motion",method="scripted"} 2.0' in text
-    assert 'vlmpc_episodes_total{outcome="succeeded"} 1.0' in text
+    assert 'vlmpc_steps_total{kind="motion",method="scripted",robot="fake"} 2.0' in text
+    assert 'vlmpc_episodes_total{outcome="succeeded",robot="fake"} 1.0' in text
     assert "vlmpc_decision_latency_seconds_bucket" in text
     assert "vlmpc_dropped_frames_total" in text
 
