@@ -78,6 +78,13 @@ def eval_sweep(
         "driver, UDP and camera path in real time, scored by the emulator's referee) or "
         "go2-emulator (the same through the Go2 driver, DDS and videohub; skill table go2).",
     ),
+    robots: str = typer.Option(
+        None,
+        "--robots",
+        help="Comma-separated named robots (the robots file's emulator or go2-emulator "
+        "robots): one worker per robot, one trial per robot at a time, each trial's course "
+        "emulator served where its robot is; --backend follows their kind.",
+    ),
     record_replies: Path = typer.Option(
         None, "--record-replies", help="Store every model reply in DIR (a reply cache)."
     ),
@@ -95,7 +102,7 @@ def eval_sweep(
         raise typer.Exit(2)
     from server.eval.plan import SweepError, SweepSpec
     from server.eval.suites import expand_suite, resolve_courses
-    from server.eval.sweep import run_sweep
+    from server.eval.sweep import robots_kind, run_sweep
 
     settings = settings_with(data_dir=data_dir)
     try:
@@ -114,6 +121,8 @@ def eval_sweep(
             )
         else:
             chosen = resolve_courses(settings, list(_split(courses)) or list(PAPER_COURSES))
+        if robots is not None and backend == "sim":  # the default: the robots' kind instead
+            backend = robots_kind(_split(robots), chosen.settings)
     except SweepError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from exc
@@ -129,6 +138,7 @@ def eval_sweep(
         backend=backend,
         repeats=repeats,
         suite=chosen.info,
+        robots=_split(robots),
     )
     if record_replies is not None and replay_replies is not None:
         typer.echo("error: give --record-replies or --replay-replies, not both", err=True)

@@ -213,7 +213,9 @@ def spec_of(document: dict[str, Any]) -> SweepSpec:
         budget_s=float(data["budget_s"]),
         seed=int(data["seed"]),
         repeats=int(data.get("repeats", 1)),
+        backend=data.get("backend", "sim"),
         suite=data.get("suite"),
+        robots=tuple(data.get("robots", ())),
     )
 
 
@@ -241,6 +243,7 @@ def record_of(data: dict[str, Any]) -> TrialRecord:
         model_seconds=float(data["model_seconds"]),
         steps=int(data["steps"]),
         end_reason=data.get("end_reason"),
+        robot=data.get("robot") or data.get("backend", "sim"),
         usage=dict(data.get("usage", {})),
         decide_seconds=list(data.get("decide_seconds", [])),
         call_latencies=list(data.get("call_latencies", [])),

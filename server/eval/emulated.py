@@ -8,8 +8,10 @@ HTTP RGB-D camera, the planner, in real time. Success is the emulator's referee
 runner's referee mode; the planner never sees it.
 
 The worker's ports are picked free by the first emulator and reused for the next trials (one
-emulator at a time), so the worker's settings stay the same. The emulator is closed when its
-trial ends, is cancelled (Ctrl-C in the sweep stops the episode first) or fails.
+emulator at a time), so the worker's settings stay the same; a sweep over named robots
+(`--robots`) serves each robot's emulator on the ports its robots file gives. The emulator is
+closed when its trial ends, is cancelled (Ctrl-C in the sweep stops the episode first) or
+fails.
 """
 
 from __future__ import annotations
@@ -30,21 +32,31 @@ log = logging.getLogger(__name__)
 SWEEP_FRAME_AGE_S = 1.5
 
 
-class EmulatorSlot:
-    """The course emulator of one worker, and the settings that point the backend at it."""
+def course_source(settings: Settings, name: str) -> str:
+    """What an emulator loads for a sweep's course: a shipped name, or the file a configured
+    folder or `--courses FILE` offers under that name."""
+    from server.courses import CourseCatalog
 
-    def __init__(self, settings: Settings) -> None:
+    return str(CourseCatalog.from_settings(settings).resolve(name).source)
+
+
+class EmulatorSlot:
+    """The course emulator of one worker, and the settings that point the backend at it.
+    Ports 0: picked free by the first emulator and kept; a named robot's are its own."""
+
+    def __init__(self, settings: Settings, udp_port: int = 0, http_port: int = 0) -> None:
         self.settings = settings
-        self.udp_port = 0
-        self.http_port = 0
+        self.udp_port = udp_port
+        self.http_port = http_port
 
     @contextlib.asynccontextmanager
     async def running(self, trial: Trial) -> AsyncIterator[Settings]:
         """Serve the trial's course; yields the settings for its episode."""
         from robot_driver.go1.course_emulator import CourseEmulator
 
+        course = course_source(self.settings, trial.course)
         emulator = CourseEmulator(
-            trial.course, trial.seed, port=self.udp_port, camera_port=self.http_port
+            course, trial.seed, port=self.udp_port, camera_port=self.http_port
         )
         async with emulator:
             self.udp_port, self.http_port = emulator.address[1], emulator.mjpeg.port

@@ -8,7 +8,8 @@ emulator's referee (`/referee`), read by the runner's referee mode; the planner 
 
 Each worker takes a DDS domain of its own for its life (an exclusive `flock` per id under the
 link folder, ids `FIRST_DOMAIN`..`LAST_DOMAIN`), so two workers' emulators and links never
-discover each other; its HTTP port is picked free by the first emulator and reused.
+discover each other; its HTTP port is picked free by the first emulator and reused. A sweep
+over named robots (`--robots`) uses each robot's own domain and referee port instead.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import os
 from collections.abc import AsyncIterator
 
 from robot_driver.link.process import link_dir
-from server.eval.emulated import SWEEP_FRAME_AGE_S
+from server.eval.emulated import SWEEP_FRAME_AGE_S, course_source
 from server.eval.plan import Trial
 from server.settings import Settings
 
@@ -49,18 +50,23 @@ def claim_domain() -> tuple[int, int]:
 class Go2EmulatorSlot:
     """The Go2 course emulator of one worker, and the settings that point the backend at it."""
 
-    def __init__(self, settings: Settings) -> None:
+    def __init__(self, settings: Settings, domain: int | None = None, http_port: int = 0) -> None:
+        """`domain` None: claim a free sweep domain; a named robot's domain is its own."""
         self.settings = settings
-        self.domain, self._lock_fd = claim_domain()
-        self.http_port = 0
+        self._lock_fd: int | None = None
+        if domain is None:
+            domain, self._lock_fd = claim_domain()
+        self.domain = domain
+        self.http_port = http_port
 
     @contextlib.asynccontextmanager
     async def running(self, trial: Trial) -> AsyncIterator[Settings]:
         """Serve the trial's course; yields the settings for its episode."""
         from robot_driver.go2.emulator_course import Go2CourseEmulator
 
+        course = course_source(self.settings, trial.course)
         emulator = Go2CourseEmulator(
-            trial.course, trial.seed, domain=self.domain, http_port=self.http_port
+            course, trial.seed, domain=self.domain, http_port=self.http_port
         )
         async with emulator:
             self.http_port = emulator.http.port
@@ -82,4 +88,5 @@ class Go2EmulatorSlot:
         )
 
     def close(self) -> None:
-        os.close(self._lock_fd)
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)

@@ -6,6 +6,9 @@ worker, not per trial) and take trials over a pipe as they become free, so long 
 episodes balance out. The parent waits on the pipes, never on a timer: each message — ready,
 started, finished — is one event for the progress view and the manifest.
 
+Over named robots (`robots`) there is one worker per robot, and each runs its trials on its
+robot only: one trial per robot at a time, as many at once as there are robots.
+
 Ctrl-C reaches only the parent (workers ignore SIGINT): it tells busy workers to stop, and each
 stops its robot, ends the episode as stopped and reports it before the worker quits.
 """
@@ -51,7 +54,7 @@ class SweepObserver(Protocol):
 
 
 # ------------------------------------------------------------------------------ worker side
-def _worker_main(settings: Settings, conn: Connection) -> None:
+def _worker_main(settings: Settings, conn: Connection, robot: str | None = None) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # One episode per worker, one worker per core: Mesa's software rasterizer (llvmpipe) and
     # OpenCV would otherwise each start a thread per CPU in every worker, and N workers fight
@@ -59,10 +62,10 @@ def _worker_main(settings: Settings, conn: Connection) -> None:
     os.environ.setdefault("LP_NUM_THREADS", "1")
     cv2.setNumThreads(1)
     logging.basicConfig(level=logging.WARNING)
-    asyncio.run(_serve(settings, conn))
+    asyncio.run(_serve(settings, conn, robot))
 
 
-async def _serve(settings: Settings, conn: Connection) -> None:
+async def _serve(settings: Settings, conn: Connection, robot: str | None) -> None:
     loop = asyncio.get_running_loop()
     inbox: asyncio.Queue[tuple[Any, ...]] = asyncio.Queue()
 
@@ -76,7 +79,7 @@ async def _serve(settings: Settings, conn: Connection) -> None:
 
     loop.add_reader(conn.fileno(), readable)
     try:
-        async with TrialRuntime(settings) as runtime:
+        async with TrialRuntime(settings, robot) as runtime:
             conn.send(("ready", worker_name()))
             quitting = False
             while not quitting:
@@ -126,6 +129,7 @@ async def _run_one(
             trial.key, episode_id, "error", reason=f"{type(exc).__name__}: {exc}"
         )
     outcome.worker = worker_name()
+    outcome.robot = outcome.robot or runtime.robot or trial.backend
     conn.send(("finished", trial.key, outcome))
     return quitting
 
@@ -141,13 +145,14 @@ class _Worker:
 
 
 class LocalPool:
-    """`workers` spawned processes running the trials; `run()` returns when all have ended."""
+    """`workers` spawned processes running the trials (one per robot of `robots` when given);
+    `run()` returns when all have ended."""
 
-    def __init__(self, settings: Settings, workers: int) -> None:
+    def __init__(self, settings: Settings, workers: int, robots: tuple[str, ...] = ()) -> None:
         if workers < 1:
             raise SweepError("--workers must be at least 1")
         self.settings = settings
-        self.workers = workers
+        self.robots: tuple[str | None, ...] = robots or (None,) * workers
 
     def run(self, trials: Iterable[Trial], observer: SweepObserver) -> list[TrialOutcome]:
         pending = deque(trials)
@@ -155,10 +160,12 @@ class LocalPool:
             return []
         context = mp.get_context("spawn")
         pool: list[_Worker] = []
-        for _ in range(min(self.workers, len(pending))):
+        for robot in self.robots[: len(pending)]:
             parent_end, child_end = context.Pipe()
             process = context.Process(
-                target=_worker_main, args=(self.settings, child_end), name="vlmpc-eval-worker"
+                target=_worker_main,
+                args=(self.settings, child_end, robot),
+                name=f"vlmpc-eval-{robot or 'worker'}",
             )
             process.start()
             child_end.close()

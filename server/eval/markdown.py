@@ -31,6 +31,30 @@ def _money(value: float | None) -> str:
     return "—" if value is None else f"${value:.4f}"
 
 
+def robots_markdown(robots: tuple[str, ...], records: list[TrialRecord]) -> list[str]:
+    """Which robot ran which trial, and each robot's share of the sweep."""
+    out = [
+        "",
+        "## Robots",
+        "",
+        f"Trials spread over {', '.join(robots)}, one trial per robot at a time.",
+        "",
+        "| robot | trials | successes | skill time (s) | wall time (s) |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for robot in robots:
+        mine = [r for r in records if r.robot == robot]
+        skill, wall = sum(r.skill_seconds for r in mine), sum(r.wall_seconds for r in mine)
+        successes = sum(r.success for r in mine)
+        out.append(f"| {robot} | {len(mine)} | {successes} | {skill:.1f} | {wall:.1f} |")
+    out += ["", "| trial | robot | episode | outcome |", "|---|---|---|---|"]
+    for r in records:
+        trial = f"{r.trial.course} · {r.trial.arm.label} · seed {r.trial.seed}"
+        outcome = "success" if r.success else r.end_reason or r.state
+        out.append(f"| {trial} | {r.robot} | {r.episode_id[:8]} | {outcome} |")
+    return out
+
+
 def markdown(
     spec: SweepSpec,
     records: list[TrialRecord],
@@ -123,6 +147,8 @@ def markdown(
         rule,
     ]
     out += [line(row, str(row.courses)) for row in averages]
+    if spec.robots:
+        out += robots_markdown(spec.robots, records)
     out += [
         "",
         "## Cost per episode",

@@ -128,6 +128,9 @@ class SweepSpec:
     backend: str = "sim"
     #: what the courses are when a suite named them (e.g. generator version and seeds)
     suite: dict[str, Any] | None = None
+    #: named robots (the robots file's) the trials are spread over, one trial per robot at a
+    #: time; () runs on workers of `backend`. Which robot runs a trial is not in its key.
+    robots: tuple[str, ...] = ()
 
     def arms(self, model_methods: set[str]) -> list[Arm]:
         """Every arm: a method that asks a model once per model and history policy."""
@@ -169,6 +172,8 @@ class TrialOutcome:
     steps: int = 0
     reason: str | None = None
     worker: str = ""
+    #: the robot it ran on (a named robot's name, else the backend's)
+    robot: str = ""
 
     @property
     def done(self) -> bool:

@@ -79,6 +79,8 @@ class TrialRecord:
     model_seconds: float
     steps: int
     end_reason: str | None
+    #: the robot it ran on (a named robot's name, else its backend's)
+    robot: str = ""
     usage: dict[str, int] = field(default_factory=dict)
     decide_seconds: list[float] = field(default_factory=list)
     call_latencies: list[float] = field(default_factory=list)
@@ -97,6 +99,7 @@ class TrialRecord:
             model_seconds=episode.model_seconds,
             steps=episode.step_count,
             end_reason=episode.end_reason,
+            robot=episode.robot,
             **details,
         )
 
@@ -118,6 +121,7 @@ class TrialRecord:
             "model_seconds": round(self.model_seconds, 3),
             "steps": self.steps,
             "end_reason": self.end_reason,
+            "robot": self.robot,
             "usage": dict(self.usage),
             "decide_seconds": [round(x, LATENCY_DIGITS) for x in self.decide_seconds],
             "call_latencies": [round(x, LATENCY_DIGITS) for x in self.call_latencies],

@@ -5,6 +5,11 @@ through `EpisodeManager.create` as `vlmpc run` does — same runner, same record
 — headless (`realtime=False`). Unlike the service's start-up it does not mark open episodes
 interrupted: other workers' episodes are open in the same database at the same time.
 
+A runtime given a named robot (`vlmpc eval --robots`) runs every trial on that robot: it
+serves the trial's course emulator where the robots file says the robot is (its UDP and camera
+ports, or its DDS domain and referee port) and starts the episode with `robot` = its name, so
+the trial takes the service's path for that robot (its link, health, pre-flight and lock).
+
 Cancelling `run()` (the sweep was interrupted) stops the robot and ends the episode as stopped,
 so a resumed sweep runs that trial again.
 """
@@ -18,6 +23,7 @@ import threading
 from collections.abc import Callable, Coroutine
 from types import TracebackType
 from typing import Any, Self, TypeVar
+from urllib.parse import urlsplit
 
 from planner.clients.cache import MISS_PREFIX
 from server.backends import default_backends
@@ -42,10 +48,12 @@ def worker_name() -> str:
 
 
 class TrialRuntime:
-    """Engine, bus and manager for running sweep trials in this process (`async with`)."""
+    """Engine, bus and manager for running sweep trials in this process (`async with`);
+    with `robot`, every trial runs on that named robot."""
 
-    def __init__(self, settings: Settings) -> None:
+    def __init__(self, settings: Settings, robot: str | None = None) -> None:
         self.settings = settings
+        self.robot = robot
         self._engine = make_engine(settings.resolved_database_url)
         sessions = make_sessionmaker(self._engine)
         self.bus = EventBus(settings.runner.subscriber_queue)
@@ -59,6 +67,10 @@ class TrialRuntime:
         )
         self._slot: EmulatorSlot | None = None
         self._go2_slot: Go2EmulatorSlot | None = None
+        #: the named robot's settings (its ports, domain, referee), read from the robots file
+        self._robot_settings = (
+            self.manager.backends.get(robot).settings_for(settings) if robot else None
+        )
 
     async def __aenter__(self) -> Self:
         return self
@@ -84,23 +96,38 @@ class TrialRuntime:
                 self.manager.settings = settings
                 return await self._run(trial, on_started)
         if trial.backend == "go2-emulator":
-            if self._go2_slot is None:
-                self._go2_slot = Go2EmulatorSlot(self.settings)
-            async with self._go2_slot.running(trial) as settings:
+            async with self._go2_emulators().running(trial) as settings:
                 self.manager.settings = settings
                 return await self._run(trial, on_started)
         return await self._run(trial, on_started)
 
     def _emulators(self) -> EmulatorSlot:
         if self._slot is None:
-            self._slot = EmulatorSlot(self.settings)
+            robot = self._robot_settings
+            if robot is None:
+                self._slot = EmulatorSlot(self.settings)
+            else:
+                camera = port_of(robot.camera.emulator_url)
+                self._slot = EmulatorSlot(self.settings, robot.go1.robot_port, camera)
         return self._slot
+
+    def _go2_emulators(self) -> Go2EmulatorSlot:
+        if self._go2_slot is None:
+            robot = self._robot_settings
+            if robot is None:
+                self._go2_slot = Go2EmulatorSlot(self.settings)
+            else:
+                emulator = robot.go2_emulator
+                referee = port_of(emulator.referee_url)
+                self._go2_slot = Go2EmulatorSlot(self.settings, emulator.domain, referee)
+        return self._go2_slot
 
     async def _run(
         self, trial: Trial, on_started: Callable[[str], None] | None = None
     ) -> TrialOutcome:
+        robot = self.robot or trial.backend
         request = EpisodeCreate(
-            backend=trial.backend,
+            robot=robot,
             success="referee",
             course=trial.course,
             method=trial.arm.method,
@@ -114,7 +141,9 @@ class TrialRuntime:
         try:
             episode = await self.manager.create(request)
         except ServiceError as exc:
-            return TrialOutcome(trial.key, None, "error", reason=exc.reason, worker=worker_name())
+            return TrialOutcome(
+                trial.key, None, "error", reason=exc.reason, worker=worker_name(), robot=robot
+            )
         runner = self.manager.runner(episode.id)
         if on_started is not None:
             on_started(episode.id)
@@ -137,7 +166,16 @@ class TrialRuntime:
             steps=runner.totals.step_count,
             reason=runner.end_reason,
             worker=worker_name(),
+            robot=robot,
         )
+
+
+def port_of(url: str) -> int:
+    """The port of a named emulator's camera or referee URL (the sweep serves it there)."""
+    port = urlsplit(url).port
+    if port is None:
+        raise ValueError(f"{url!r} names no port")
+    return port
 
 
 class BlockingRuntime:

@@ -31,6 +31,10 @@ STALE_REASON = "interrupted: the sweep running it was interrupted"
 #: sim: MuJoCo headless; emulator: a course emulator per worker, the real driver/UDP/camera path;
 #: go2-emulator: a Go2 course emulator per worker, the real Go2 driver/link/DDS/videohub path
 EVAL_BACKENDS = ("sim", "emulator", "go2-emulator")
+#: the kinds of named robot a sweep can spread trials over: it serves each trial's course
+#: emulator where the robot is, so only emulators on this machine
+ROBOT_KINDS = ("emulator", "go2-emulator")
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 
 @dataclass(slots=True)
@@ -82,6 +86,8 @@ def validate(spec: SweepSpec, settings: Settings | None = None) -> list[Trial]:
             raise SweepError(str(exc)) from exc
     if spec.backend not in EVAL_BACKENDS:
         raise SweepError(f"unknown backend {spec.backend!r}; choose from {list(EVAL_BACKENDS)}")
+    if spec.robots:
+        check_robots(spec, settings)
     if spec.trials < 1:
         raise SweepError("--trials must be at least 1")
     if spec.repeats < 1:
@@ -89,6 +95,47 @@ def validate(spec: SweepSpec, settings: Settings | None = None) -> list[Trial]:
     if not 0 < spec.budget_s <= 3600:
         raise SweepError("--budget must be in (0, 3600] seconds")
     return spec.plan(model_methods())
+
+
+def robots_kind(robots: tuple[str, ...], settings: Settings | None) -> str:
+    """The one kind of the named robots (emulator or go2-emulator), or a SweepError that says
+    which robot is unknown, of another kind, or not on this machine."""
+    from server.backends import default_backends
+    from server.backends.robots_file import RobotsFileError
+    from server.errors import ServiceError
+
+    if len(set(robots)) != len(robots):
+        raise SweepError(f"--robots names a robot twice: {','.join(robots)}")
+    try:
+        registry = default_backends(settings)
+        entries = [registry.get(name) for name in robots]
+    except RobotsFileError as exc:
+        raise SweepError(str(exc)) from exc
+    except ServiceError as exc:
+        raise SweepError(f"--robots: {exc.reason}") from exc
+    for entry in entries:
+        if entry.kind not in ROBOT_KINDS:
+            raise SweepError(
+                f"robot {entry.name!r} is a {entry.kind}: a sweep serves each trial's course "
+                f"emulator where its robot is, so --robots takes {' or '.join(ROBOT_KINDS)} robots"
+            )
+        if entry.kind == "emulator" and settings is not None:
+            host = entry.settings_for(settings).go1.robot_host
+            if host not in LOOPBACK:
+                raise SweepError(
+                    f"robot {entry.name!r} is at {host}: the sweep serves its emulator on "
+                    "this machine, so its host must be loopback"
+                )
+    kinds = sorted({entry.kind for entry in entries})
+    if len(kinds) > 1:
+        raise SweepError(f"--robots mixes kinds {kinds}: one kind per sweep (its trial keys)")
+    return kinds[0]
+
+
+def check_robots(spec: SweepSpec, settings: Settings | None) -> None:
+    kind = robots_kind(spec.robots, settings)
+    if spec.backend != kind:
+        raise SweepError(f"--robots are {kind} robots but --backend is {spec.backend!r}")
 
 
 def absolute(settings: Settings) -> Settings:
@@ -149,8 +196,12 @@ def run_sweep(
     manifest.write_spec(spec, trials)
     done = asyncio.run(prepare(settings, trials, manifest))
     todo = [t for t in trials if t.key not in done]
+    if spec.robots and ray_address:
+        raise SweepError("--robots runs one local worker per robot; give it without --ray")
     pool: LocalPool | RayPool = (
-        RayPool(settings, ray_address, workers) if ray_address else LocalPool(settings, workers)
+        RayPool(settings, ray_address, workers)
+        if ray_address
+        else LocalPool(settings, workers, spec.robots)
     )
     succeeded = sum(1 for k in done if manifest.finished[k].get("success"))
     with SweepProgress(manifest, len(trials), len(done), succeeded, console) as progress:

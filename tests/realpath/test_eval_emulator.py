@@ -3,13 +3,16 @@
 A real local worker process starts the course emulator for its trial (free ports), runs the
 offline planner's episode with the `emulator` backend (Go1 driver over UDP, RGB-D camera over
 HTTP, referee mode) and writes the same report as a sim sweep. The budget is kept short: the
-trial shows the path works and is scored; success rates are measured in docs/go1.md.
+trial shows the path works and is scored; success rates are measured in docs/go1.md. A sweep
+over two named robots (`--robots`) runs one trial on each, as a user runs it.
 """
 
 from __future__ import annotations
 
 import io
 import json
+import socket
+import subprocess
 from pathlib import Path
 
 from rich.console import Console
@@ -17,6 +20,10 @@ from rich.console import Console
 from server.eval.plan import SweepSpec
 from server.eval.sweep import run_sweep
 from server.settings import Settings
+from tests.eval.test_cli import VLMPC
+from tests.eval.test_cli import env as clean_env
+
+LAWN = str(Path(__file__).parent / "data" / "lawn.toml")
 
 
 def test_an_emulator_sweep_runs_its_trial_through_the_real_path(tmp_path: Path) -> None:
@@ -35,3 +42,62 @@ def test_an_emulator_sweep_runs_its_trial_through_the_real_path(tmp_path: Path) 
     assert trial["backend"] == "emulator" and trial["key"].endswith("|emulator")
     assert trial["state"] == outcome.state
     assert (out / "results.md").is_file()
+
+
+def free_port(kind: socket.SocketKind) -> int:
+    """A loopback port free now (the robots file needs a fixed one before the emulator starts)."""
+    with socket.socket(socket.AF_INET, kind) as sock:
+        sock.bind(("127.0.0.1", 0))
+        port: int = sock.getsockname()[1]
+        return port
+
+
+def test_a_sweep_over_two_named_robots_runs_one_trial_on_each(tmp_path: Path) -> None:
+    """`vlmpc eval --robots emu-a,emu-b` as a user runs it: the robots file names two Go1
+    emulators; one worker per robot serves each trial's course emulator on its robot's ports
+    and runs the trial as an episode on that robot; the report says which robot ran which."""
+    names = ("emu-a", "emu-b")
+    robots = tmp_path / "robots.toml"
+    robots.write_text(
+        "\n".join(
+            f'[[robot]]\nname = "{name}"\nkind = "emulator"\n'
+            f"port = {free_port(socket.SOCK_DGRAM)}\n"
+            f'camera = "http://127.0.0.1:{free_port(socket.SOCK_STREAM)}/stream.mjpg"\n'
+            for name in names
+        ),
+        "utf-8",
+    )
+    out, data = tmp_path / "out", tmp_path / "data"
+    args = [
+        "eval", "--robots", ",".join(names), "--courses", LAWN, "--methods", "offline",
+        "--trials", "2", "--budget", "12", "--no-plots", "--out", str(out),
+        "--data-dir", str(data),
+    ]  # fmt: skip
+    environment = {**clean_env(), "VLMPC_ROBOTS_FILE": str(robots)}
+    done = subprocess.run(
+        [VLMPC, *args], capture_output=True, text=True, timeout=300, env=environment, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    lines = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
+    finished = [line for line in lines if line["event"] == "finished"]
+    assert sorted(line["robot"] for line in finished) == list(names)
+    assert all(line["backend"] == "emulator" for line in finished)
+    assert all(line["state"] in ("timed_out", "succeeded") for line in finished), finished
+    trials = json.loads((out / "results.json").read_text())["trials"]
+    assert sorted(t["robot"] for t in trials) == list(names)  # from the episodes' rows
+    report = (out / "results.md").read_text()
+    assert "## Robots" in report
+    for trial in trials:
+        assert f"| {trial['robot']} | {trial['episode_id'][:8]} |" in report
+
+    # robots a sweep cannot serve are refused before anything runs, with the reason
+    for robot, reason in (("go1", "is a go1"), ("nobody", "unknown backend 'nobody'")):
+        refused = subprocess.run(
+            [VLMPC, *args[:1], "--robots", robot, *args[3:]],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env=environment,
+            check=False,
+        )
+        assert refused.returncode == 2 and reason in refused.stderr, refused.stderr
