@@ -27,7 +27,7 @@ from robot_driver.go2.emulator import (
     STATE_HZ,
     Go2Emulator,
 )
-from robot_driver.sim import SimRobot
+from robot_driver.sim import SimRobot, robot_model
 
 log = logging.getLogger(__name__)
 
@@ -51,7 +51,10 @@ class Go2CourseEmulator:
         head_size: tuple[int, int] = EMULATOR_HEAD_SIZE,
         health: EmulatedHealth | None = None,
     ) -> None:
-        self.sim = SimRobot(course, seed, randomize=randomize, head_size=head_size)
+        # The Go2's walk steps onto curbs and planks: its course world walks with its gait.
+        self.sim = SimRobot(
+            course, seed, randomize=randomize, head_size=head_size, body=robot_model.GO2
+        )
         self.motion = SimMotion(self.sim)
         self.camera = SimCamera(self.sim, fps=fps, depth=False)
         self.http = MjpegServer(self.camera, host, http_port)

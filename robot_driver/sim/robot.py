@@ -104,8 +104,11 @@ class SimRobot(Robot):
         live_view: View = "head",
         on_frame: Callable[[LiveFrame], None] | None = None,
         stop_at_goal: bool = True,
+        body: rm.Body = rm.GO1,
     ) -> None:
         self.seed = seed
+        #: the robot it stands in for: how high its walk steps (robot_model.Body)
+        self.body = body
         self._rng = rng if rng is not None else np.random.default_rng(seed)
         if isinstance(course, Course):
             self.course = course
@@ -168,9 +171,11 @@ class SimRobot(Robot):
 
     # --- motion ------------------------------------------------------------------------------
     @staticmethod
-    def clamp(command: SkillCommand) -> tuple[SkillCommand, rm.Posture, tuple[str, ...]]:
+    def clamp(
+        command: SkillCommand, body: rm.Body = rm.GO1
+    ) -> tuple[SkillCommand, rm.Posture, tuple[str, ...]]:
         """The command this backend applies, its posture, and the names of clamped fields."""
-        posture, height_clamped = rm.Posture.from_command(command)
+        posture, height_clamped = rm.Posture.from_command(command, body)
         changes = clamp_fields(command, SIM_BOUNDS)
         clamped = tuple(changes)
         if height_clamped:
@@ -181,7 +186,7 @@ class SimRobot(Robot):
     async def execute(self, command: SkillCommand) -> ExecutionResult:
         """Run one skill for its duration in physics; cancellation stops the robot at once."""
         world, _ = self._require()
-        applied, posture, clamped = self.clamp(command)
+        applied, posture, clamped = self.clamp(command, self.body)
         self._stop.clear()
         before = world.pose()
         world.posture = posture
@@ -293,7 +298,7 @@ class SimRobot(Robot):
         command = SkillCommand(
             Skill.WALK, Magnitude.SMALL, vx, vy, yaw_speed, gait, body_height, 0.0
         )
-        applied, posture, _ = self.clamp(command)
+        applied, posture, _ = self.clamp(command, self.body)
         velocity = Velocity(applied.vx, applied.vy, applied.yaw_speed)
         self._moving = not velocity.zero
         return await self._call(self._move, seconds, velocity, posture)

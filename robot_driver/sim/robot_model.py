@@ -48,6 +48,23 @@ Z_KP, LEGS_KP = 20000.0, 20000.0
 
 
 @dataclass(frozen=True, slots=True)
+class Body:
+    """What the sim's robot does differently for each robot it stands in for. The trunk, head
+    and camera mount are the Go1's for all (sizing them per robot is not done)."""
+
+    name: str
+    #: the highest edge its ordinary walking gait steps onto
+    walk_step: float
+
+
+GO1 = Body("go1", STEP_WALK)
+#: The Go2's ordinary gait steps onto curbs and stairs (Unitree gives about 15-16 cm for the
+#: Go2); the sim keeps it at its own climb step, 13 cm, below that figure.
+GO2 = Body("go2", STEP_CLIMB)
+BODIES = {body.name: body for body in (GO1, GO2)}
+
+
+@dataclass(frozen=True, slots=True)
 class Posture:
     """What a skill command means for the body: trunk height and step height over support."""
 
@@ -56,8 +73,9 @@ class Posture:
     name: str
 
     @classmethod
-    def from_command(cls, command: SkillCommand) -> tuple[Posture, bool]:
-        """Map the Go1's (gait, body-height delta) to a posture; True when height was clamped."""
+    def from_command(cls, command: SkillCommand, body: Body = GO1) -> tuple[Posture, bool]:
+        """Map the Go1's (gait, body-height delta) to a posture; True when height was clamped.
+        A walk steps as high as `body`'s gait does."""
         wanted = DEFAULT_HEIGHT + command.body_height
         height = min(max(wanted, MIN_HEIGHT), MAX_HEIGHT)
         if command.gait == Gait.CLIMB_STAIR:
@@ -65,7 +83,7 @@ class Posture:
         elif height < CRAWL_BELOW:
             posture = cls(height, STEP_CRAWL, "crawl")
         else:
-            posture = cls(height, STEP_WALK, "walk")
+            posture = cls(height, body.walk_step, "walk")
         return posture, abs(height - wanted) > 1e-9
 
 

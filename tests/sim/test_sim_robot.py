@@ -11,6 +11,7 @@ import pytest
 from planner.skills import SkillTable
 from robot_driver.errors import NotConnectedError
 from robot_driver.sim import LiveFrame, SimRobot
+from robot_driver.sim import robot_model as rm
 from robot_driver.sim.robot_model import MIN_HEIGHT
 from tests.sim.conftest import MakeRobot, command, run_plan
 from vlmpc_types import Gait, Magnitude, Pose, Skill, SkillCommand
@@ -138,3 +139,19 @@ async def test_course_info_is_json_ready(make_robot: MakeRobot) -> None:
     stools = [o for o in info["obstacles"] if o["kind"] == "stool"]
     assert len(stools) == 5 and all(len(o["footprint"]) == 4 for o in stools)
     assert math.isfinite(info["start"]["yaw"])
+
+
+async def test_a_go2_body_walks_over_the_curb_a_go1_body_must_climb(
+    make_robot: MakeRobot, table: SkillTable
+) -> None:
+    """outdoor-3's curb (11 cm) stops the Go1's walk (5 cm step); the Go2's ordinary gait
+    (robot_model.GO2, 13 cm) walks over it, as the Go2 emulator's body does."""
+    go1 = await make_robot("outdoor-3")
+    go2 = await make_robot("outdoor-3", body=rm.GO2)
+    walked = {}
+    for name, robot in (("go1", go1), ("go2", go2)):
+        result = await robot.execute(command(table, "WM"))  # 2 m toward the curb at 1.2 m
+        assert result.pose_after is not None
+        walked[name] = result.pose_after.x
+    assert walked["go1"] < 1.1, walked  # stopped in front of the curb
+    assert walked["go2"] > 1.5, walked  # beyond it
