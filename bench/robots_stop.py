@@ -72,6 +72,7 @@ async def run(rounds: int, rt: bool) -> dict[str, Any]:
     per_robot: dict[str, list[float]] = {name: [] for name in NAMES}
     later: list[float] = []
     failed: list[str] = []
+    early: list[list[float]] = []
     try:
         with tempfile.TemporaryDirectory() as tmp:
             settings = Settings(
@@ -93,6 +94,9 @@ async def run(rounds: int, rt: bool) -> dict[str, Any]:
                         if isinstance(delays, str):
                             failed.append(delays)
                             continue
+                        if min(delays) < 0:  # a robot stood still before the stop was sent
+                            early.append([round(d * 1e3, 2) for d in delays])
+                            continue
                         for name, delay in zip(NAMES, delays, strict=True):
                             per_robot[name].append(delay)
                         later.append(max(delays))
@@ -107,6 +111,8 @@ async def run(rounds: int, rt: bool) -> dict[str, Any]:
         "per_robot": {name: percentiles(values) for name, values in per_robot.items()},
         "both_still": percentiles(later),
         "episodes_not_stopped": failed,
+        #: rounds left out: a zero-velocity packet reached a robot before stop-all was sent
+        "still_before_stop_ms": early,
         "loop_rt_priority": settings.server.loop_rt_priority if loop_rt else 0,
         "load_average_1min": round(os.getloadavg()[0], 2),
         "cpus": os.cpu_count(),
@@ -126,6 +132,8 @@ def main() -> None:
         )
     for reason in figures["episodes_not_stopped"]:
         print(f"an episode ended otherwise: {reason}")
+    for delays in figures["still_before_stop_ms"]:
+        print(f"left out, a robot was still before the stop (ms from the stop): {delays}")
     print(json.dumps(figures))
 
 
