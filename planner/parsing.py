@@ -57,12 +57,15 @@ class ParsedReply:
     plan: list[tuple[Skill, Magnitude]] = field(default_factory=list)
 
 
-def parse_reply(reply: str | None, words: int = 3) -> ParsedReply:
+def parse_reply(
+    reply: str | None, words: int = 3, offered: frozenset[Skill] | None = None
+) -> ParsedReply:
     """Read `[yes/no] SKILL MAGNITUDE` from the end of `reply`.
 
     `words` is 3 when the prompt asked for the progress word, 2 when it did not (No History).
     A missing progress word with a valid skill and magnitude is accepted (progress None): the
-    motion decision is what matters and it is unambiguous.
+    motion decision is what matters and it is unambiguous. `offered`: the actions the prompts
+    offered (None: all); a reply ending in another is in the wrong format too.
     """
     if words not in (2, 3):
         raise ValueError("words must be 2 or 3")
@@ -90,14 +93,21 @@ def parse_reply(reply: str | None, words: int = 3) -> ParsedReply:
         )
     magnitude = _MAGNITUDES[found[0].group().lower()]
     skill = _SKILLS[found[1].group().lower()]
+    if offered is not None and skill not in offered:
+        names = [s.value for s in Skill if s in offered]
+        raise ReplyParseError(
+            f"reply ends in {skill.value}, which this robot cannot do; the actions are {names}",
+            reply,
+        )
     progress = _PROGRESS[found[2].group().lower()] if len(found) == 3 else None
     reasoning = _strip_labels(reply[: found[-1].start()])
+    plan = extract_plan(reply)
     return ParsedReply(
         skill=skill,
         magnitude=magnitude,
         progress=progress,
         reasoning=reasoning,
-        plan=extract_plan(reply),
+        plan=plan if offered is None else [step for step in plan if step[0] in offered],
     )
 
 

@@ -5,6 +5,11 @@ parts and a `[methods.NAME]` table per model-based method saying which parts mak
 prompt, which part follows later images, how many final words its replies end in, and how often
 the full instruction is re-sent. The task (goal object, robot description) fills the
 placeholders, so another task needs no edit of prompt text.
+
+A file names the actions it offers the model (`skills`, default all six). A skill table that
+offers fewer (the Go2's `go2`: no Crawl, no Climb) is given the preset that offers exactly its
+skills (`prompts_for_table`), and a reply naming any other action is a reply in the wrong
+format (re-asked once, then a no-motion step).
 """
 
 from __future__ import annotations
@@ -18,9 +23,10 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from planner.errors import PromptError
+from vlmpc_types import Skill
 from vlmpc_types.datafiles import describe_validation_error, read_toml
 
-PROMPT_PRESETS = ("paper",)
+PROMPT_PRESETS = ("paper", "go2")
 DEFAULT_PROMPTS = "paper"
 #: placeholders every text part may use
 PLACEHOLDERS = frozenset(
@@ -65,6 +71,8 @@ class _PromptFile(BaseModel):
 
     name: str = Field(min_length=1)
     description: str = ""
+    #: the actions the texts offer the model
+    skills: list[Skill] = Field(default_factory=lambda: list(Skill), min_length=1)
     joiner: str = " "
     reminder_prefix: str = "As a reminder, "
     defaults: dict[str, str]
@@ -138,6 +146,8 @@ class MethodPrompts:
     image_omitted: str
     goal_cut_short: str
     joiner: str
+    #: the actions the prompts offer; a reply naming another is re-asked
+    skills: frozenset[Skill] = frozenset(Skill)
 
     @property
     def initial(self) -> str:
@@ -172,6 +182,11 @@ class PromptSet:
     @property
     def methods(self) -> tuple[str, ...]:
         return tuple(self._data.methods)
+
+    @property
+    def skills(self) -> frozenset[Skill]:
+        """The actions these prompts offer the model."""
+        return frozenset(self._data.skills)
 
     def for_method(self, method: str, task: Task = Task()) -> MethodPrompts:
         spec = self._data.methods.get(method)
@@ -214,6 +229,7 @@ class PromptSet:
             .format_map({**values, **later})
             .strip(),
             joiner=joiner,
+            skills=self.skills,
         )
 
     def _values(self, task: Task) -> dict[str, str]:
@@ -237,6 +253,12 @@ class PromptSet:
             "the_goal": f"the {goal}",
             "body_offset": body_offset,
         }
+
+
+def prompts_for_table(offered: tuple[Skill, ...] | frozenset[Skill]) -> str | None:
+    """The shipped preset whose prompts offer exactly `offered` (a skill table's), or None."""
+    wanted = frozenset(offered)
+    return next((name for name in PROMPT_PRESETS if load_prompts(name).skills == wanted), None)
 
 
 def load_prompts(name_or_path: str | Path = DEFAULT_PROMPTS) -> PromptSet:

@@ -19,7 +19,7 @@ from planner.errors import PromptError
 from planner.examples import load_examples
 from planner.history import HistoryPolicy
 from planner.images import ImageSettings
-from planner.prompts import DEFAULT_PROMPTS, PromptSet, Task, load_prompts
+from planner.prompts import DEFAULT_PROMPTS, PromptSet, Task, load_prompts, prompts_for_table
 from planner.random_planner import MagnitudePolicy, RandomPlanner, parse_magnitude_policy
 from planner.skills import SkillTable
 from planner.vlm_planner import VlmPlanner
@@ -60,9 +60,26 @@ class PlannerMethod:
     uses_examples: bool = False
 
 
-def _model_planner(method: str, options: PlannerOptions) -> Planner:
-    prompts = options.prompts
+def _prompts_for(options: PlannerOptions) -> PromptSet:
+    """The options' prompts; for a table that offers fewer skills than the paper's, the preset
+    that offers exactly its skills in place of the default. Prompts that offer the model a
+    skill the table lacks (or leave one out) are refused."""
+    prompts, table = options.prompts, options.skills
+    if table is not None and table.unavailable and prompts == DEFAULT_PROMPTS:
+        prompts = prompts_for_table(table.offered) or prompts
     prompt_set = prompts if isinstance(prompts, PromptSet) else load_prompts(prompts)
+    if table is not None and prompt_set.skills != frozenset(table.offered):
+        offered = [s.value for s in table.offered]
+        raise PromptError(
+            f"prompts {prompt_set.name!r} offer the model "
+            f"{sorted(s.value for s in prompt_set.skills)}, but skill table {table.name!r} "
+            f"offers {offered}"
+        )
+    return prompt_set
+
+
+def _model_planner(method: str, options: PlannerOptions) -> Planner:
+    prompt_set = _prompts_for(options)
     if method not in prompt_set.methods:
         known = [*prompt_set.methods, *(m for m in METHODS if m not in MODEL_METHODS)]
         raise PromptError(f"unknown method {method!r}; expected one of {known}")

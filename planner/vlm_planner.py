@@ -88,7 +88,7 @@ class VlmPlanner(Planner):
         first = await self._call(conversation, decision, "query")
         words = self.prompts.words
         try:
-            parsed = parse_reply(first.text, words)
+            parsed = parse_reply(first.text, words, self.prompts.skills)
             exchange = [user, Message.assistant(first.text)]
         except ReplyParseError as first_error:
             log.warning("%s: unparseable reply, re-asking once: %s", self.method, first_error)
@@ -102,7 +102,7 @@ class VlmPlanner(Planner):
                 kept = [user]
             second = await self._call(retry, decision, "reask")
             try:
-                parsed = parse_reply(second.text, words)
+                parsed = parse_reply(second.text, words, self.prompts.skills)
             except ReplyParseError as second_error:
                 decision.error = (
                     f"parse failure after one re-ask: first reply: {first_error}; "

@@ -21,6 +21,7 @@ from server.eval.runtime import TrialRuntime
 from server.planners import default_planners
 from server.runner.tables import skill_table_for
 from server.settings import Settings
+from tests.planner.fake_vlm import FakeVlmServer, Scripted
 
 OPEN_FLOOR = """
 name = "go2-open"
@@ -46,8 +47,8 @@ def test_go2_backends_are_registered_with_their_table() -> None:
     assert skill_table_for(None, go2, "paper", offline).name == "go2"
     with pytest.raises(BadRequestError, match="executes skill table 'go2' only"):
         skill_table_for("paper", go2, "paper", offline)
-    with pytest.raises(BadRequestError, match="has no Climb, Crawl"):
-        skill_table_for(None, go2, "paper", vlm)
+    # a model method gets the go2 prompts, which offer the model the table's four skills
+    assert skill_table_for(None, go2, "paper", vlm).name == "go2"
 
 
 async def test_an_episode_on_go2_emulator_reaches_the_toy(
@@ -65,6 +66,33 @@ async def test_an_episode_on_go2_emulator_reaches_the_toy(
         outcome = await runtime.run(trial)
     assert outcome.state == "succeeded", outcome.reason
     assert outcome.success and outcome.steps >= 1
+
+
+async def test_a_model_drives_go2_emulator_with_the_go2_prompts(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """vlm-pc on the Go2 path, the model a local OpenAI-compatible server: it is offered the
+    table's four actions; its Crawl is re-asked and becomes a no-motion step, its Walks reach
+    the toy through the driver, link process, DDS and videohub, scored by the referee."""
+    (tmp_path / "go2-open.toml").write_text(OPEN_FLOOR)
+    monkeypatch.chdir(tmp_path)
+    loose = Go2Settings(heartbeat_timeout=1.0, state_timeout=0.8, connect_timeout=10.0)
+    settings = Settings(data_dir=tmp_path / "data", go2=loose)
+    from server.eval.sweep import ensure_database
+
+    await ensure_database(settings)
+    with FakeVlmServer() as vlm:
+        vlm.push("Under the bench: yes Crawl Small", "no Crawl Small")
+        vlm.default = Scripted("The toy is straight ahead. yes Walk Small")
+        arm = Arm("vlm-pc", vlm.spec(), "full")
+        trial = Trial("go2-open.toml", arm, 0, 1, 20.0, backend="go2-emulator")
+        async with TrialRuntime(settings) as runtime:
+            outcome = await runtime.run(trial)
+        initial = vlm.requests[0].user_texts()[0]
+        reask = vlm.requests[1].user_texts()[-1]
+    assert outcome.state == "succeeded", outcome.reason
+    assert "four actions: Walk, Left, Right, Backward" in initial and "Crawl" not in initial
+    assert "yes/no Walk/Left/Right/Backward" in reask  # the Crawl was re-asked
 
 
 async def test_go2_health_reads_battery_and_a_fall_and_the_checks_judge_them(

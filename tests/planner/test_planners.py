@@ -300,3 +300,32 @@ def test_build_planner_errors(fake_vlm: FakeVlmServer, tmp_path: Path) -> None:
         build_planner("vlm-pc", client=client, examples=tmp_path)
     with pytest.raises(ValueError, match="pass a VLM client"):
         build_planner("vlm-pc")
+
+
+async def test_a_walk_and_turn_table_gets_prompts_that_offer_only_its_skills(
+    fake_vlm: FakeVlmServer,
+) -> None:
+    """The Go2's table (no Crawl, no Climb) is given the `go2` prompts: the model is offered
+    four actions, and a reply ending in Crawl is the wrong format, re-asked once, then a
+    no-motion step; a Walk in its place is taken."""
+    go2 = load_skill_table("go2")
+    fake_vlm.push(
+        "Under the bench. yes Crawl Small",
+        "yes Climb Small",
+        "The path is clear. yes Walk Medium",
+    )
+    async with client_for(fake_vlm) as client:
+        planner = build_planner("vlm-pc", client=client, skills=go2)
+        assert isinstance(planner, VlmPlanner)
+        refused, walked = await run(planner, 2)
+    initial = fake_vlm.requests[0].user_texts()[0]
+    assert "one of the following four actions: Walk, Left, Right, Backward" in initial
+    assert "Crawl" not in initial and "Climb" not in initial
+    assert not refused.is_motion and refused.error is not None
+    assert "Crawl, which this robot cannot do" in refused.error
+    reask = fake_vlm.requests[1].user_texts()[-1]
+    assert "yes/no Walk/Left/Right/Backward Small/Medium/Large" in reask
+    assert (walked.skill, walked.magnitude) == (Skill.WALK, Magnitude.MEDIUM)
+    # prompts that offer the model a skill the table lacks are refused before any call
+    with pytest.raises(PromptError, match="offers \\['Walk', 'Left', 'Right', 'Backward'\\]"):
+        build_planner("vlm-pc", client=client, skills=go2, prompts=load_prompts("paper"))
