@@ -35,6 +35,7 @@ import httpx
 
 from planner.base import Decision
 from planner.goal_detector import GoalDetector, GoalVerdict
+from robot_driver.errors import StaleFrameError
 from server.errors import BadRequestError, ConflictError
 from server.events import EventBus, GoalAnswerEvent, GoalProposalEvent, GoalVerdictEvent
 from server.settings import Settings
@@ -226,14 +227,22 @@ class GoalHook:
 
     async def watch_polling(self, observe: Callable[[], Awaitable[Observation]]) -> None:
         """For a backend that does not judge its own frames: the camera's frames at
-        LIVE_JUDGE_PERIOD_S until one shows the goal reached (then this returns)."""
+        LIVE_JUDGE_PERIOD_S until one shows the goal reached (then this returns). A frame
+        older than the camera allows is not judged, and the watch goes on to the next: on a
+        busy machine one late frame must not leave the rest of a Walk unwatched (the robot
+        would walk over the toy). Any other camera error ends the watch."""
         loop = asyncio.get_running_loop()
         next_at = loop.time()
         while True:
             next_at += LIVE_JUDGE_PERIOD_S
             # Pacing the camera, not synchronising: the frame rate is the point.
             await asyncio.sleep(max(0.0, next_at - loop.time()))
-            if await asyncio.to_thread(self.judge_live, await observe()):
+            try:
+                observation = await observe()
+            except StaleFrameError as exc:
+                log.debug("goal watch: a late frame not judged: %s", exc)
+                continue
+            if await asyncio.to_thread(self.judge_live, observation):
                 return
 
     def after_skill(self, runner: EpisodeControl, step: int, skill: str) -> None:
