@@ -32,24 +32,12 @@ from planner.base import Decision  # noqa: E402
 from server.cli.serve import prioritise_loop  # noqa: E402
 from server.settings import Settings  # noqa: E402
 from tests.go1.conftest import loopback_settings  # noqa: E402
+from tests.realpath.robots import write_emulator_robots  # noqa: E402
 from tests.server.harness import TOKEN, Lab, live_server  # noqa: E402
 from vlmpc_types import Magnitude, Skill  # noqa: E402
 
 LAWN = ROOT / "tests" / "realpath" / "data" / "lawn.toml"
 NAMES = ("emu-a", "emu-b")
-
-
-def robots_file(folder: Path, emulators: list[EmulatorProcess]) -> Path:
-    path = folder / "robots.toml"
-    path.write_text(
-        "\n".join(
-            f'[[robot]]\nname = "{name}"\nkind = "emulator"\nport = {emu.port}\n'
-            f'camera = "{emu.camera_url}"\n'
-            for name, emu in zip(NAMES, emulators, strict=True)
-        ),
-        "utf-8",
-    )
-    return path
 
 
 async def one_round(server: Any, emulators: list[EmulatorProcess], client: StopClient) -> Any:
@@ -78,7 +66,10 @@ async def run(rounds: int, rt: bool) -> dict[str, Any]:
             settings = Settings(
                 data_dir=Path(tmp),
                 token=TOKEN,
-                robots_file=robots_file(Path(tmp), emulators),
+                robots_file=write_emulator_robots(
+                    Path(tmp) / "robots.toml",
+                    [(n, e.port, e.camera_url) for n, e in zip(NAMES, emulators, strict=True)],
+                ),
                 # the production watchdog times; each robot's address replaces the port
                 go1=loopback_settings(1, heartbeat_timeout=0.1, state_timeout=0.3),
                 runner={"live_fps": 0.0, "min_query_interval_s": 0.0, "success": "referee"},

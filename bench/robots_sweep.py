@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
 import subprocess
 import sys
 import tempfile
@@ -25,35 +24,19 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tests.realpath.robots import free_address, write_emulator_robots  # noqa: E402
+
 VLMPC = str(Path(sys.executable).with_name("vlmpc"))
-
-
-def free_port(kind: socket.SocketKind) -> int:
-    with socket.socket(socket.AF_INET, kind) as sock:
-        sock.bind(("127.0.0.1", 0))
-        port: int = sock.getsockname()[1]
-        return port
-
-
-def robots_file(folder: Path, names: list[str]) -> Path:
-    path = folder / "robots.toml"
-    path.write_text(
-        "\n".join(
-            f'[[robot]]\nname = "{name}"\nkind = "emulator"\n'
-            f"port = {free_port(socket.SOCK_DGRAM)}\n"
-            f'camera = "http://127.0.0.1:{free_port(socket.SOCK_STREAM)}/stream.mjpg"\n'
-            for name in names
-        ),
-        "utf-8",
-    )
-    return path
 
 
 def sweep(folder: Path, robots: int, args: argparse.Namespace) -> dict[str, Any]:
     """One `vlmpc eval --robots` run over `robots` robots; its wall time and trials."""
     names = [f"emu-{i + 1}" for i in range(robots)]
     env = {k: v for k, v in os.environ.items() if not k.startswith("VLMPC_")}
-    env["VLMPC_ROBOTS_FILE"] = str(robots_file(folder, names))
+    robots = write_emulator_robots(folder / "robots.toml", [(n, *free_address()) for n in names])
+    env["VLMPC_ROBOTS_FILE"] = str(robots)
     out = folder / "out"
     command = [
         VLMPC, "eval", "--robots", ",".join(names), "--courses", args.course,

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import io
 import json
-import socket
 import subprocess
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from server.eval.sweep import run_sweep
 from server.settings import Settings
 from tests.eval.test_cli import VLMPC
 from tests.eval.test_cli import env as clean_env
+from tests.realpath.robots import free_address, write_emulator_robots
 
 LAWN = str(Path(__file__).parent / "data" / "lawn.toml")
 
@@ -44,28 +44,13 @@ def test_an_emulator_sweep_runs_its_trial_through_the_real_path(tmp_path: Path) 
     assert (out / "results.md").is_file()
 
 
-def free_port(kind: socket.SocketKind) -> int:
-    """A loopback port free now (the robots file needs a fixed one before the emulator starts)."""
-    with socket.socket(socket.AF_INET, kind) as sock:
-        sock.bind(("127.0.0.1", 0))
-        port: int = sock.getsockname()[1]
-        return port
-
-
 def test_a_sweep_over_two_named_robots_runs_one_trial_on_each(tmp_path: Path) -> None:
     """`vlmpc eval --robots emu-a,emu-b` as a user runs it: the robots file names two Go1
     emulators; one worker per robot serves each trial's course emulator on its robot's ports
     and runs the trial as an episode on that robot; the report says which robot ran which."""
     names = ("emu-a", "emu-b")
-    robots = tmp_path / "robots.toml"
-    robots.write_text(
-        "\n".join(
-            f'[[robot]]\nname = "{name}"\nkind = "emulator"\n'
-            f"port = {free_port(socket.SOCK_DGRAM)}\n"
-            f'camera = "http://127.0.0.1:{free_port(socket.SOCK_STREAM)}/stream.mjpg"\n'
-            for name in names
-        ),
-        "utf-8",
+    robots = write_emulator_robots(
+        tmp_path / "robots.toml", [(name, *free_address()) for name in names]
     )
     out, data = tmp_path / "out", tmp_path / "data"
     args = [

@@ -21,6 +21,7 @@ from robot_driver.go1.codec import HighCmd, Mode
 from robot_driver.go1.course_emulator import CourseEmulator
 from server.settings import Settings
 from tests.go1.conftest import loopback_settings
+from tests.realpath.robots import write_emulator_robots
 from tests.server.harness import TOKEN, Lab, live_server
 from vlmpc_types import Magnitude, Skill
 
@@ -40,17 +41,6 @@ def still(cmd: HighCmd) -> bool:
     return not moving(cmd)
 
 
-def robots_file(tmp: Path, emulators: list[CourseEmulator]) -> Path:
-    tables = [
-        f'[[robot]]\nname = "{name}"\nkind = "emulator"\nport = {emu.address[1]}\n'
-        f'camera = "{emu.camera_url}"\n'
-        for name, emu in zip(NAMES, emulators, strict=True)
-    ]
-    path = tmp / "robots.toml"
-    path.write_text("\n".join(tables), "utf-8")
-    return path
-
-
 @pytest.fixture
 async def emulators() -> AsyncIterator[list[CourseEmulator]]:
     async with AsyncExitStack() as stack:
@@ -66,7 +56,10 @@ async def test_two_trials_at_once_one_per_robot_and_one_stop_for_both(
     settings = Settings(
         data_dir=tmp_path,
         token=TOKEN,
-        robots_file=robots_file(tmp_path, emulators),
+        robots_file=write_emulator_robots(
+            tmp_path / "robots.toml",
+            [(n, e.address[1], e.camera_url) for n, e in zip(NAMES, emulators, strict=True)],
+        ),
         go1=loopback_settings(1).model_dump(mode="json"),  # each robot's address replaces it
         runner={"live_fps": 0.0, "min_query_interval_s": 0.0, "success": "referee"},
         # Both emulators render in this test's process beside the service: on a loaded 2-core
