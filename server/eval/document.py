@@ -133,9 +133,18 @@ def provenance(
 ) -> dict[str, Any]:
     """What produced the figures: code, interpreter, packages, machine and settings (with the
     prices of the sweep's models, so a re-rendered report costs them the same)."""
-    from planner.prompts import DEFAULT_PROMPTS
+    from planner.prompts import DEFAULT_PROMPTS, prompts_for_table
+    from planner.skills import load_skill_table
+    from server.backends import default_backends
 
-    skill_table = settings.defaults.skill_table
+    # The table the trials ran: the backend's own where it runs one only (the Go2's), and
+    # the prompts a model was given for it.
+    backend_table = default_backends().get(spec.backend).skill_table
+    skill_table = backend_table or settings.defaults.skill_table
+    offered = load_skill_table(skill_table)
+    prompts = (
+        prompts_for_table(offered.offered) if offered.unavailable else None
+    ) or DEFAULT_PROMPTS
     runner = settings.runner
     return {
         "vlmpc_version": _version("vlmpc"),
@@ -148,8 +157,8 @@ def provenance(
             "skill_table_sha256": data_file_hash("planner", "data/skills", skill_table),
             "history_policies": list(spec.histories),
             "budget_s": spec.budget_s,
-            "prompts": DEFAULT_PROMPTS,
-            "prompts_sha256": data_file_hash("planner", "data/prompts", DEFAULT_PROMPTS),
+            "prompts": prompts,
+            "prompts_sha256": data_file_hash("planner", "data/prompts", prompts),
             "task": settings.defaults.task,
             "random_magnitude": settings.models.random_magnitude,
             "max_steps": runner.max_steps,

@@ -142,3 +142,15 @@ def test_the_depth_check_says_why_a_go2_is_colour_only() -> None:
     assert warn.status == "warn" and "offline-rgb" in warn.message
     fail = depth_check(colour, "offline", s, COLOUR_ONLY)
     assert fail.status == "fail" and "no head depth camera" in fail.message
+
+
+def test_a_go2_sweep_records_the_table_and_prompts_it_ran(tmp_path: Path) -> None:
+    from server.eval.document import provenance
+    from server.eval.plan import SweepSpec
+
+    settings = Settings(data_dir=tmp_path)
+    for backend, table, prompts in (("go2-emulator", "go2", "go2"), ("sim", "paper", "paper")):
+        spec = SweepSpec(courses=("outdoor-3",), methods=("offline-rgb",), backend=backend)
+        recorded = provenance(settings, spec)["settings"]
+        assert (recorded["skill_table"], recorded["prompts"]) == (table, prompts)
+        assert recorded["prompts_sha256"] and recorded["skill_table_sha256"]
