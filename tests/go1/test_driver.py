@@ -274,8 +274,10 @@ async def test_stalled_service_loop_stops_the_robot_from_the_link_process() -> N
             first = next((i for i, r in enumerate(after) if still(r.cmd)), None)
             assert first is not None, "no stop reached the robot while the loop was stalled"
             # The last heartbeat left before t0: the link stops the robot within its timeout
-            # (+ one sender period and scheduling on a loaded box).
-            assert after[first].at - t0 <= settings.heartbeat_timeout + 0.05
+            # (+ one sender period and scheduling on a loaded box: the emulator is a thread at
+            # normal priority in this test's process, so its arrival stamps run late under
+            # load; CI measured 158 ms once with a 0.1 s heartbeat).
+            assert after[first].at - t0 <= settings.heartbeat_timeout + 0.1
             kept = after[first:]
             assert all(still(r.cmd) for r in kept), "motion resumed during the stall"
             assert len(kept) >= 0.5 * settings.rate_hz * (t1 - after[first].at)

@@ -7,6 +7,7 @@ its own STOP, which stops that trial alone.
 from __future__ import annotations
 
 import re
+import socket
 from collections.abc import Iterator
 from typing import Any
 
@@ -15,6 +16,7 @@ import pytest
 from playwright.sync_api import Browser, Page, expect
 
 from robot_driver.go1.emulated_health import EmulatedHealth
+from tests.realpath.robots import free_port
 from tests.web.conftest import LiveService, open_page, screenshot, serve
 from tests.web.test_robot_panel import EmulatorThread, robot_settings
 
@@ -86,7 +88,10 @@ def emulated_service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveS
             f'camera = "{emu.camera_url}"\ndepth = false\n',
             "utf-8",
         )
-        settings = robot_settings(data_dir, emu.port, emu.camera_url)
+        # The shipped `emulator` robot points elsewhere: at the same address as bench-go1 it
+        # would be a second name for one robot, and its idle probe would hold the robot's link
+        # when bench-go1's trial starts (the link serves one service at a time).
+        settings = robot_settings(data_dir, free_port(socket.SOCK_DGRAM), emu.camera_url)
         yield from serve(settings.model_copy(update={"robots_file": robots}))
 
 
