@@ -7,11 +7,9 @@ runs in this process or its own. Judging the figures against thresholds is the s
 
 from __future__ import annotations
 
-import math
-
 from robot_driver.go1.codec import Bms, HighState, Mode
 from robot_driver.go1.link import LinkHealth
-from robot_driver.link.figures import RobotFigures
+from robot_driver.link.figures import RobotFigures, StateReading, link_figures
 
 #: A Go1's figures are every robot's (robot_driver/link/figures.py).
 Go1Figures = RobotFigures
@@ -31,33 +29,15 @@ def mode_name(mode: int) -> str:
 
 def go1_figures(health: LinkHealth, state: HighState | None, state_timeout: float) -> Go1Figures:
     """The figures of one link reading; the link is up when its newest state is fresh."""
-    age = health.state_age
-    up = state is not None and age is not None and age <= state_timeout
     if state is None:
-        return Go1Figures(
-            link_up=False,
-            command_rate_hz=health.send_rate_hz,
-            state_rate_hz=health.receive_rate_hz,
-            state_age=age,
-            battery_soc=None,
-            battery_voltage=None,
-            battery_current_a=None,
-            roll_deg=None,
-            pitch_deg=None,
-            mode=None,
-            mode_name=None,
-        )
-    roll, pitch, _ = state.imu.rpy
-    return Go1Figures(
-        link_up=up,
-        command_rate_hz=health.send_rate_hz,
-        state_rate_hz=health.receive_rate_hz,
-        state_age=age,
-        battery_soc=state.bms.soc,
-        battery_voltage=round(battery_voltage(state.bms), 3),
-        battery_current_a=state.bms.current_ma / 1000.0,
-        roll_deg=math.degrees(roll),
-        pitch_deg=math.degrees(pitch),
-        mode=state.mode,
-        mode_name=mode_name(state.mode),
+        return link_figures(health, state_timeout, None)
+    bms = state.bms
+    reading = StateReading(
+        bms.soc,
+        round(battery_voltage(bms), 3),
+        bms.current_ma / 1000.0,
+        state.imu.rpy,
+        state.mode,
+        mode_name(state.mode),
     )
+    return link_figures(health, state_timeout, reading)

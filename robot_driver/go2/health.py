@@ -7,11 +7,9 @@ the shape every robot's health view has (`RobotFigures`); judging them is the se
 
 from __future__ import annotations
 
-import math
-
 from robot_driver.go2.link import Go2LinkHealth
 from robot_driver.go2.link_state import Go2State
-from robot_driver.link.figures import RobotFigures
+from robot_driver.link.figures import RobotFigures, StateReading, link_figures
 
 #: SportModeState_.mode as Unitree's sport mode reports it (and the emulator).
 MODES = {
@@ -38,33 +36,10 @@ def go2_figures(
     health: Go2LinkHealth, state: Go2State | None, state_timeout: float
 ) -> RobotFigures:
     """The figures of one link reading; the link is up when its newest state is fresh."""
-    age = health.state_age
-    up = state is not None and age is not None and age <= state_timeout
     if state is None:
-        return RobotFigures(
-            link_up=False,
-            command_rate_hz=health.send_rate_hz,
-            state_rate_hz=health.receive_rate_hz,
-            state_age=age,
-            battery_soc=None,
-            battery_voltage=None,
-            battery_current_a=None,
-            roll_deg=None,
-            pitch_deg=None,
-            mode=None,
-            mode_name=None,
-        )
-    roll, pitch, _ = state.rpy
-    return RobotFigures(
-        link_up=up,
-        command_rate_hz=health.send_rate_hz,
-        state_rate_hz=health.receive_rate_hz,
-        state_age=age,
-        battery_soc=state.soc,
-        battery_voltage=state.voltage,
-        battery_current_a=None if state.current_ma is None else state.current_ma / 1000.0,
-        roll_deg=math.degrees(roll),
-        pitch_deg=math.degrees(pitch),
-        mode=state.mode,
-        mode_name=mode_name(state.mode),
+        return link_figures(health, state_timeout, None)
+    current = None if state.current_ma is None else state.current_ma / 1000.0
+    reading = StateReading(
+        state.soc, state.voltage, current, state.rpy, state.mode, mode_name(state.mode)
     )
+    return link_figures(health, state_timeout, reading)
