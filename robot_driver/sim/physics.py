@@ -26,17 +26,9 @@ from robot_driver.sim.world import build_spec, physics_spec
 from vlmpc_types import Pose
 
 CONTROL_DT = 0.01
-RAY_XS = (-0.22, -0.11, 0.0, 0.11, 0.22)
-RAY_YS = (-0.12, 0.0, 0.12)
-# Upward probes over the trunk and head, 4 cm apart along the body and at its edges: a sparse
-# grid slipped between a bench's seat slats (2 cm apart) and let the trunk stand up into them.
-UP_XS = tuple(round(-0.19 + 0.04 * i, 3) for i in range(13))  # -0.19 ... 0.29 (head front)
-UP_YS = (-0.09, 0.0, 0.09)
 UP_REACH = 0.4  # m: a ceiling farther above the trunk than this never limits standing up
 GAIT_PERIOD = 0.36  # s, a Go1 trot cycle
 STEP_MARGIN = 0.01  # a surface this much above the step height is an obstacle, not support
-RAY_REACH = math.hypot(max(map(abs, RAY_XS)), max(map(abs, RAY_YS)))  # support rays at support
-UP_RADIUS = math.hypot(max(map(abs, UP_XS)), max(map(abs, UP_YS)))
 
 
 @dataclass(slots=True)
@@ -68,9 +60,11 @@ class SimWorld:
     `spec` is the full course (what cameras see); `model` and `data` are its physics.
     """
 
-    def __init__(self, course: Course, rng: np.random.Generator) -> None:
-        self.course = course
-        self.spec = build_spec(course, rng)
+    def __init__(
+        self, course: Course, rng: np.random.Generator, shape: rm.Shape = rm.GO1_SHAPE
+    ) -> None:
+        self.course, self.shape = course, shape
+        self.spec = build_spec(course, rng, shape)
         self.model = physics_spec(self.spec).compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -88,7 +82,7 @@ class SimWorld:
             if m.body(m.geom_bodyid[g]).name.startswith("ob_")
         }
         self._ray_group = np.array([1, 0, 1, 0, 0, 1], dtype=np.uint8)
-        grid = [(x, y) for x in RAY_XS for y in RAY_YS]
+        grid = [(x, y) for x in shape.support_xs for y in shape.support_ys]
         self._ray_grid = np.array(grid, dtype=np.float64)
         # body-frame unit rays for the last drop (they change only with it) and their z parts
         self._ray_drop, self._ray_body = math.nan, np.zeros((len(grid), 3))
@@ -98,7 +92,8 @@ class SimWorld:
         self._ray_origin = np.zeros(3)
         self._ray_dist = np.zeros(len(grid))
         self._ray_geom = np.zeros(len(grid), dtype=np.int32)
-        self._up_grid = [(x, y) for x in UP_XS for y in UP_YS]
+        self._up_grid = [(x, y) for x in shape.up_xs for y in shape.up_ys]
+        self._support_reach, self._up_radius = shape.support_reach, shape.up_radius
         self._up_point, self._up_axis = np.zeros(3), np.array([0.0, 0.0, 1.0])
         self._up_geom = np.zeros(1, dtype=np.int32)
         self.target_z = 0.0
@@ -138,7 +133,7 @@ class SimWorld:
     def head_xy(self) -> tuple[float, float]:
         q = self.data.qpos
         x, y, yaw = float(q[self._qpos["x"]]), float(q[self._qpos["y"]]), q[self._qpos["yaw"]]
-        hx, hy = rm.HEAD_POINT
+        hx, hy = self.shape.head_point
         c, s = math.cos(yaw), math.sin(yaw)
         return x + c * hx - s * hy, y + s * hx + c * hy
 
@@ -153,7 +148,7 @@ class SimWorld:
     # --- control -----------------------------------------------------------------------------
     def _legs_target(self) -> float:
         """Leg-block offset below the trunk that puts its bottom at support + step height."""
-        return self.support + self.posture.step + rm.LEGS_HALF[2] - self.target_z
+        return self.support + self.posture.step + self.shape.legs_half[2] - self.target_z
 
     def _trunk_target(self) -> float:
         """Support + posture height, but never rising into something overhead.
@@ -167,7 +162,7 @@ class SimWorld:
         desired = self.support + self.posture.height
         if desired <= z + 0.002:  # lowering or holding: nothing overhead can matter
             return desired
-        if self._clearance.clear(x, y, UP_RADIUS):
+        if self._clearance.clear(x, y, self._up_radius):
             return desired
         yaw = float(d.qpos[self._qpos["yaw"]])
         cached = self._ceiling_cache.get(x, y, z, yaw, (desired,))
@@ -182,7 +177,7 @@ class SimWorld:
         x, y, z = d.xpos[self._trunk]
         yaw = d.qpos[self._qpos["yaw"]]
         c, s = math.cos(yaw), math.sin(yaw)
-        top = z + rm.TRUNK_HALF[2] + 0.002  # inside the head, never above it
+        top = z + self.shape.trunk_half[2] + 0.002  # inside the head, never above it
         lowest = math.inf
         point, up, geom = self._up_point, self._up_axis, self._up_geom
         for px, py in self._up_grid:
@@ -193,7 +188,7 @@ class SimWorld:
         if lowest > UP_REACH:
             return desired
         ceiling = top + lowest - 0.005
-        return min(desired, max(ceiling - rm.ROBOT_TOP, float(z)))
+        return min(desired, max(ceiling - self.shape.top, float(z)))
 
     def _support(self, first: bool = False) -> float:
         """Highest surface under the legs' footprint that the current step can stand on.
@@ -203,9 +198,9 @@ class SimWorld:
         """
         d = self.data
         x, y, z = d.xpos[self._trunk].tolist()
-        origin_z = z - rm.TRUNK_HALF[2] - 0.002
+        origin_z = z - self.shape.trunk_half[2] - 0.002
         drop = min(self.support - origin_z, -0.05)
-        reach = RAY_REACH * max(origin_z, 0.0) / -drop  # where the widest ray meets z = 0
+        reach = self._support_reach * max(origin_z, 0.0) / -drop  # where the widest ray meets z = 0
         if self._clearance.clear(x, y, reach):
             return 0.0
         yaw = float(d.qpos[self._qpos["yaw"]])

@@ -144,10 +144,11 @@ class SimRenderer:
         hip_height = max(world.pose().z - world.support, 0.1)
         command = world.command
         speed = math.hypot(command.vx, command.vy) + abs(command.yaw) * 0.3
-        for i, (hx, hy) in enumerate(rm.LEG_HIPS):
+        shape = world.shape
+        for i, (hx, hy) in enumerate(shape.hips):
             thigh, knee = rm.leg_angles(hip_height, world.phase, speed, i)
             side = 1.0 if hy > 0 else -1.0
-            hip = np.array([hx, hy + side * 0.07, 0.0])
+            hip = np.array([hx, hy + side * shape.thigh_out, 0.0])
             knee_pt = hip + rm.THIGH * np.array([math.sin(thigh), 0.0, -math.cos(thigh)])
             calf_dir = thigh + (math.pi - knee)
             foot = knee_pt + rm.CALF * np.array([math.sin(calf_dir), 0.0, -math.cos(calf_dir)])

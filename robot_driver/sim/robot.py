@@ -107,7 +107,7 @@ class SimRobot(Robot):
         body: rm.Body = rm.GO1,
     ) -> None:
         self.seed = seed
-        #: the robot it stands in for: how high its walk steps (robot_model.Body)
+        #: the robot it stands in for: its size and how high its walk steps (robot_model.Body)
         self.body = body
         self._rng = rng if rng is not None else np.random.default_rng(seed)
         if isinstance(course, Course):
@@ -144,7 +144,7 @@ class SimRobot(Robot):
         await self._call(self._build)
 
     def _build(self) -> None:
-        self._world = SimWorld(self.course, self._rng)
+        self._world = SimWorld(self.course, self._rng, self.body.shape)
         self._renderer = SimRenderer(self._world, self.head_size, self.view_size, self.shadows)
         log.info("sim course %s (seed %s) ready", self.course.name, self.seed)
 

@@ -35,6 +35,10 @@ HEAD_POINT = (0.28, 0.0)  # where "the robot's head" is for the success radius, 
 CAMERA_POS = (0.265, 0.0, 0.045)  # inside the head hull, 2 cm behind its front face
 CAMERA_PITCH = math.radians(10.0)  # downward tilt of the D435 on the head mount
 
+LEG_HIPS = ((0.1881, -0.04675), (0.1881, 0.04675), (-0.1881, -0.04675), (-0.1881, 0.04675))
+LEG_NAMES = ("FR", "FL", "RR", "RL")
+THIGH, CALF = 0.213, 0.213  # Go1 link lengths
+
 TRUNK_MASS, LEGS_MASS = 10.0, 2.0
 DEFAULT_HEIGHT = 0.27  # trunk centre above the support surface when walking
 MIN_HEIGHT, MAX_HEIGHT = 0.15, 0.30  # the Go1 controller's reachable body heights
@@ -48,19 +52,101 @@ Z_KP, LEGS_KP = 20000.0, 20000.0
 
 
 @dataclass(frozen=True, slots=True)
+class Shape:
+    """A robot's size in the sim, in its trunk frame (metres): what collides, where the head,
+    its success point and the camera are, and the probe grids that cover it: support rays
+    under the legs' footprint, upward rays over the trunk and head."""
+
+    trunk_half: tuple[float, float, float]
+    head_pos: tuple[float, float, float]
+    head_half: tuple[float, float, float]
+    legs_half: tuple[float, float, float]
+    head_point: tuple[float, float]
+    camera_pos: tuple[float, float, float]
+    #: the drawn legs: hip joints, and how far out from its hip each thigh hangs
+    hips: tuple[tuple[float, float], ...]
+    thigh_out: float
+    support_xs: tuple[float, ...]
+    support_ys: tuple[float, ...]
+    up_xs: tuple[float, ...]
+    up_ys: tuple[float, ...]
+
+    @property
+    def top(self) -> float:
+        """The highest point above the trunk centre (the head's top, or the trunk's)."""
+        return max(self.head_pos[2] + self.head_half[2], self.trunk_half[2])
+
+    @property
+    def support_reach(self) -> float:
+        """How far from the trunk centre the widest support ray starts."""
+        return math.hypot(max(map(abs, self.support_xs)), max(map(abs, self.support_ys)))
+
+    @property
+    def up_radius(self) -> float:
+        """How far from the trunk centre the widest upward probe is."""
+        return math.hypot(max(map(abs, self.up_xs)), max(map(abs, self.up_ys)))
+
+
+def _up_xs(front: float) -> tuple[float, ...]:
+    """Upward probes 4 cm apart from the trunk's back to the head's front: a sparse grid
+    slipped between a bench's seat slats (2 cm apart) and let the trunk stand up into them."""
+    return tuple(round(-0.19 + 0.04 * i, 3) for i in range(round((front + 0.19) / 0.04) + 1))
+
+
+GO1_SHAPE = Shape(
+    trunk_half=TRUNK_HALF,
+    head_pos=HEAD_POS,
+    head_half=HEAD_HALF,
+    legs_half=LEGS_HALF,
+    head_point=HEAD_POINT,
+    camera_pos=CAMERA_POS,
+    hips=LEG_HIPS,
+    thigh_out=0.07,
+    support_xs=(-0.22, -0.11, 0.0, 0.11, 0.22),
+    support_ys=(-0.12, 0.0, 0.12),
+    up_xs=_up_xs(HEAD_POS[0] + HEAD_HALF[0]),  # -0.19 ... 0.29
+    up_ys=(-0.09, 0.0, 0.09),
+)
+
+#: The Go2 from Unitree's description (go2_description): the same trunk box as the Go1's
+#: (0.376 x 0.094 x 0.114 m collision, the sim's trunk widened over the hip motors for both),
+#: hips at (+-0.1934, +-0.0465) with thighs 0.0955 m out (the Go1's: 0.1881, 0.04675, 0.08),
+#: so its legs' footprint is about 2 cm wider a side and 1 cm longer; its head reaches 5 cm
+#: farther forward (a 0.1 m round head at x 0.285 m, its camera in the nose) and is lower
+#: (top 5.5 cm above the trunk centre, level with the trunk's top).
+GO2_HEAD_POS, GO2_HEAD_HALF = (0.285, 0.0, 0.01), (0.05, 0.05, 0.045)
+GO2_SHAPE = Shape(
+    trunk_half=TRUNK_HALF,
+    head_pos=GO2_HEAD_POS,
+    head_half=GO2_HEAD_HALF,
+    legs_half=(0.25, 0.155, 0.08),
+    head_point=(0.33, 0.0),
+    camera_pos=(0.315, 0.0, 0.02),
+    hips=((0.1934, -0.0465), (0.1934, 0.0465), (-0.1934, -0.0465), (-0.1934, 0.0465)),
+    thigh_out=0.0955,
+    support_xs=(-0.23, -0.115, 0.0, 0.115, 0.23),
+    support_ys=(-0.135, 0.0, 0.135),
+    up_xs=_up_xs(GO2_HEAD_POS[0] + GO2_HEAD_HALF[0]),  # -0.19 ... 0.33
+    up_ys=(-0.09, 0.0, 0.09),
+)
+
+
+@dataclass(frozen=True, slots=True)
 class Body:
-    """What the sim's robot does differently for each robot it stands in for. The trunk, head
-    and camera mount are the Go1's for all (sizing them per robot is not done)."""
+    """What the sim's robot does differently for each robot it stands in for: its size and
+    how high its ordinary gait steps. Postures (heights, crawl and climb steps) and the camera's
+    field of view and tilt are the Go1's for all."""
 
     name: str
     #: the highest edge its ordinary walking gait steps onto
     walk_step: float
+    shape: Shape = GO1_SHAPE
 
 
 GO1 = Body("go1", STEP_WALK)
 #: The Go2's ordinary gait steps onto curbs and stairs (Unitree gives about 15-16 cm for the
 #: Go2); the sim keeps it at its own climb step, 13 cm, below that figure.
-GO2 = Body("go2", STEP_CLIMB)
+GO2 = Body("go2", STEP_CLIMB, GO2_SHAPE)
 BODIES = {body.name: body for body in (GO1, GO2)}
 
 
@@ -91,10 +177,6 @@ WALK = Posture(DEFAULT_HEIGHT, STEP_WALK, "walk")
 CRAWL = Posture(MIN_HEIGHT, STEP_CRAWL, "crawl")
 POSTURES = {"walk": WALK, "crawl": CRAWL, "climb": Posture(DEFAULT_HEIGHT, STEP_CLIMB, "climb")}
 
-LEG_HIPS = ((0.1881, -0.04675), (0.1881, 0.04675), (-0.1881, -0.04675), (-0.1881, 0.04675))
-LEG_NAMES = ("FR", "FL", "RR", "RL")
-THIGH, CALF = 0.213, 0.213  # Go1 link lengths
-
 
 def _box(
     body: mujoco.MjsBody,
@@ -115,7 +197,11 @@ def _box(
     return geom
 
 
-def add_robot(spec: mujoco.MjSpec, colour: tuple[float, float, float] = (0.2, 0.2, 0.22)) -> None:
+def add_robot(
+    spec: mujoco.MjSpec,
+    shape: Shape = GO1_SHAPE,
+    colour: tuple[float, float, float] = (0.2, 0.2, 0.22),
+) -> None:
     """Add the trunk (with head, camera, chase camera, drawn legs) and the leg block."""
     trunk = spec.worldbody.add_body(name="trunk", pos=[0.0, 0.0, 0.0])
     trunk.gravcomp = 1.0
@@ -127,34 +213,36 @@ def add_robot(spec: mujoco.MjSpec, colour: tuple[float, float, float] = (0.2, 0.
     ):
         trunk.add_joint(name=f"base_{name}", type=kind, axis=list(axis))
     body_rgba = (*colour, 1.0)
-    trunk_geom = _box(trunk, "trunk", (0, 0, 0), TRUNK_HALF, body_rgba, GROUP_ROBOT, True)
+    trunk_half, head_pos, head_half = shape.trunk_half, shape.head_pos, shape.head_half
+    trunk_geom = _box(trunk, "trunk", (0, 0, 0), trunk_half, body_rgba, GROUP_ROBOT, True)
     trunk_geom.mass = TRUNK_MASS
-    _box(trunk, "head", HEAD_POS, HEAD_HALF, body_rgba, GROUP_ROBOT, True).mass = 0.5
-    _box(trunk, "trunk_shell", (0, 0, 0), TRUNK_HALF, body_rgba, GROUP_ROBOT_VISUAL, False)
-    _box(trunk, "head_shell", HEAD_POS, HEAD_HALF, (0.15, 0.15, 0.16, 1), GROUP_ROBOT_VISUAL, False)
+    _box(trunk, "head", head_pos, head_half, body_rgba, GROUP_ROBOT, True).mass = 0.5
+    _box(trunk, "trunk_shell", (0, 0, 0), trunk_half, body_rgba, GROUP_ROBOT_VISUAL, False)
+    _box(trunk, "head_shell", head_pos, head_half, (0.15, 0.15, 0.16, 1), GROUP_ROBOT_VISUAL, False)
+    camera_x, _, camera_z = shape.camera_pos
     _box(
         trunk,
         "camera_shell",
-        (0.287, 0, 0.045),
+        (round(camera_x + 0.022, 3), 0, camera_z),  # its glass 2 cm ahead of the lens
         (0.006, 0.045, 0.013),
         (0.05, 0.05, 0.05, 1),
         GROUP_ROBOT_VISUAL,
         False,
     )
-    for i, (hx, hy) in enumerate(LEG_HIPS):
+    for i, (hx, hy) in enumerate(shape.hips):
         side = 1.0 if hy > 0 else -1.0
         for part, radius in (("thigh", 0.022), ("calf", 0.016)):
             geom = trunk.add_geom(
                 name=f"{LEG_NAMES[i]}_{part}",
                 type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                pos=[hx, hy + side * 0.08, -0.1],
+                pos=[hx, hy + side * shape.thigh_out, -0.1],
                 size=[radius, 0.1, 0],
             )
             geom.rgba = [0.12, 0.12, 0.13, 1] if part == "calf" else [*colour, 1]
             geom.group = GROUP_ROBOT_VISUAL
             geom.contype = geom.conaffinity = 0
             geom.mass = geom.density = 0.0
-    head = trunk.add_camera(name="head", pos=list(CAMERA_POS))
+    head = trunk.add_camera(name="head", pos=list(shape.camera_pos))
     # MuJoCo cameras look down their -z axis with +y up: rotate so -z points forward (+x),
     # then tilt down by the mount pitch.
     head.quat = list(_camera_quat(CAMERA_PITCH))
@@ -165,7 +253,9 @@ def add_robot(spec: mujoco.MjSpec, colour: tuple[float, float, float] = (0.2, 0.
     legs = trunk.add_body(name="legs", pos=[0.0, 0.0, 0.0])
     legs.gravcomp = 1.0
     legs.add_joint(name="legs_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
-    legs_geom = _box(legs, "legs", (0, 0, 0), LEGS_HALF, (0.3, 0.3, 0.3, 0.3), GROUP_ROBOT, True)
+    legs_geom = _box(
+        legs, "legs", (0, 0, 0), shape.legs_half, (0.3, 0.3, 0.3, 0.3), GROUP_ROBOT, True
+    )
     legs_geom.mass = LEGS_MASS
 
     for name, joint, gain, limit in (

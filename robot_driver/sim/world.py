@@ -17,7 +17,13 @@ import numpy as np
 from robot_driver.sim.course import Course
 from robot_driver.sim.light import add_sun
 from robot_driver.sim.obstacles import add_obstacle, toy
-from robot_driver.sim.robot_model import GROUP_DECOR, GROUP_ROBOT_VISUAL, add_robot
+from robot_driver.sim.robot_model import (
+    GO1_SHAPE,
+    GROUP_DECOR,
+    GROUP_ROBOT_VISUAL,
+    Shape,
+    add_robot,
+)
 
 TIMESTEP = 0.005
 D435_HFOV_DEG, D435_VFOV_DEG = 69.4, 42.5  # RealSense D435 colour sensor field of view
@@ -113,8 +119,9 @@ def _head_intrinsics(spec: mujoco.MjSpec) -> None:
     ]
 
 
-def build_spec(course: Course, rng: np.random.Generator) -> mujoco.MjSpec:
-    """The full model spec for one placed course; `rng` draws decoration (leaf blobs, stems)."""
+def build_spec(course: Course, rng: np.random.Generator, shape: Shape = GO1_SHAPE) -> mujoco.MjSpec:
+    """The full model spec for one placed course with a robot of `shape` in it; `rng` draws
+    decoration (leaf blobs, stems)."""
     spec = mujoco.MjSpec()
     spec.modelname = f"vlmpc-{course.name}"
     spec.option.timestep = TIMESTEP
@@ -131,7 +138,7 @@ def build_spec(course: Course, rng: np.random.Generator) -> mujoco.MjSpec:
     goal = spec.worldbody.add_body(name="goal", pos=[course.goal.x, course.goal.y, 0])
     goal.quat = [math.cos(course.goal.yaw / 2), 0, 0, math.sin(course.goal.yaw / 2)]
     toy(goal)
-    add_robot(spec)
+    add_robot(spec, shape)
     _head_intrinsics(spec)
     _overhead_camera(spec, course)
     return spec

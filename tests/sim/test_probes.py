@@ -10,7 +10,7 @@ import pytest
 
 from robot_driver.sim import course_names, load_course
 from robot_driver.sim import robot_model as rm
-from robot_driver.sim.physics import RAY_REACH, UP_RADIUS, SimWorld
+from robot_driver.sim.physics import SimWorld
 from vlmpc_types import Pose
 
 
@@ -27,13 +27,13 @@ def test_clear_poses_cast_only_the_floor(name: str) -> None:
         posture = (rm.WALK, rm.CRAWL)[i % 2]
         world.reset(pose, posture)
         x, y, z = world.data.xpos[world.model.body("trunk").id].tolist()
-        origin_z = z - rm.TRUNK_HALF[2] - 0.002
+        origin_z = z - world.shape.trunk_half[2] - 0.002
         drop = min(world.support - origin_z, -0.05)
         yaw = float(world.data.qpos[world.model.joint("base_yaw").qposadr[0]])
         cast = world._cast_support(x, y, origin_z, drop, yaw, False)
         ceiling = world._ceiling(world.support + rm.MAX_HEIGHT + 0.2)
-        reach = RAY_REACH * origin_z / -drop
-        if world._clearance.clear(x, y, max(reach, UP_RADIUS)):
+        reach = world.shape.support_reach * origin_z / -drop
+        if world._clearance.clear(x, y, max(reach, world.shape.up_radius)):
             clear += 1
             assert world.support == 0.0
             assert cast == pytest.approx(0.0, abs=1e-9)

@@ -155,3 +155,21 @@ async def test_a_go2_body_walks_over_the_curb_a_go1_body_must_climb(
         walked[name] = result.pose_after.x
     assert walked["go1"] < 1.1, walked  # stopped in front of the curb
     assert walked["go2"] > 1.5, walked  # beyond it
+
+
+async def test_a_go2_body_is_the_go2s_size(make_robot: MakeRobot, table: SkillTable) -> None:
+    """Walking into indoor-1's back wall, a Go2 body stops with its trunk 5 cm farther from
+    it than a Go1 body: the Go2's head reaches 0.335 m ahead of its trunk centre, the Go1's
+    0.285 m (robot_model.GO2_SHAPE, from Unitree's description); its success point is that
+    much farther forward too, and its legs' footprint wider."""
+    stopped = {}
+    for name, body in (("go1", rm.GO1), ("go2", rm.GO2)):
+        robot = await make_robot("indoor-1", body=body)
+        await robot.place(Pose(-0.2, 0.0, math.pi))  # the back wall 1 m behind the start
+        result = await robot.execute(command(table, "WM"))
+        assert result.pose_after is not None
+        stopped[name] = result.pose_after.x
+    assert stopped["go2"] - stopped["go1"] == pytest.approx(0.05, abs=0.01), stopped
+    go1, go2 = rm.GO1.shape, rm.GO2.shape
+    assert go2.head_point[0] - go1.head_point[0] == pytest.approx(0.05)
+    assert go2.legs_half[1] > go1.legs_half[1] and go2.up_xs[-1] > go1.up_xs[-1]
