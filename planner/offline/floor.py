@@ -69,25 +69,34 @@ def floor_mask(
     return cv2.morphologyEx(floor, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
 
 
-def colour_edges(hsv: npt.NDArray[np.uint8], settings: OfflineSettings) -> npt.NDArray[np.bool_]:
-    """Per pixel: does a different colour begin just above it (row r vs r - 1)? Only between
-    two clearly coloured sides of distinct hue (dirt below a hedge); grey, white and dim
-    pixels (walls, sky, a couch) and shading within one hue (a bush) make no edge."""
+def colour_edges(
+    hsv: npt.NDArray[np.uint8], settings: OfflineSettings
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+    """Per pixel: does a different colour begin just above it (row r vs r - 1)? (cuts, hues):
+    `hues` between two clearly coloured sides of distinct hue (dirt below a hedge), where
+    what is below may be a slope rising to what is above; `cuts` also between a grey side and
+    a tinted one (a cushion before a white wall, a bush below the sky), where the tinted side
+    ends. Dim pixels and shading within one hue (a bush, a grey-blue couch) make no edge."""
     hue = cv2.medianBlur(hsv[..., 0], 5).astype(np.int32)
     sat = cv2.medianBlur(hsv[..., 1], 5)
     coloured = sat >= settings.colour_edge_saturation
     # the boundary above row r: rows r - 1 and r (the blur took the noise, and a median keeps
     # a step a step)
-    edge = np.zeros(hue.shape, dtype=np.bool_)
+    hues = np.zeros(hue.shape, dtype=np.bool_)
     apart = np.abs(hue[1:] - hue[:-1])
     apart = np.minimum(apart, 180 - apart) >= settings.colour_edge_hue
-    edge[1:] = apart & coloured[1:] & coloured[:-1]
-    return edge
+    hues[1:] = apart & coloured[1:] & coloured[:-1]
+    grey = sat <= settings.colour_edge_grey
+    tinted = sat >= settings.colour_edge_tint
+    cuts = hues.copy()
+    cuts[1:] |= (grey[1:] & tinted[:-1]) | (tinted[1:] & grey[:-1])
+    return cuts, hues
 
 
 def standing_runs(
     floor: npt.NDArray[np.bool_],
     edges: npt.NDArray[np.bool_],
+    hues: npt.NDArray[np.bool_],
     horizon: float,
     settings: OfflineSettings,
 ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.intp]]:
@@ -95,10 +104,10 @@ def standing_runs(
     face, and per pixel the image row where its run meets the floor. Floor-coloured gaps
     of up to `colour_gap_rows` inside a run belong to it (a highlight on a bush); runs
     shorter than `colour_min_rows` are noise. A run is cut where another colour begins
-    (`edges`); the part above does not meet the floor, and a run that ends in another colour
-    below the horizon (`colour_horizon_rows` margin) may be a slope rising to that height or a
-    step in front of something: its height is unknown, so it is left out (a dirt hill in front
-    of a hedge)."""
+    (`edges`); the part above does not meet the floor, and a run that ends in another hue
+    (`hues`) below the horizon (`colour_horizon_rows` margin) may be a slope rising to that
+    height or a step in front of something: its height is unknown, so it is left out (a dirt
+    hill in front of a hedge)."""
     rows = floor.shape[0]
     scale = rows / _REFERENCE_ROWS
     # odd kernel lengths: an even one is anchored off-centre and shifts every run by a row
@@ -122,7 +131,7 @@ def standing_runs(
     top = np.maximum.accumulate(ends, axis=0)
     cols = np.arange(floor.shape[1])[None, :]
     meets = on_floor[bottom, cols]
-    capped = (edges & above)[np.maximum(top, 0), cols] & (top > 0)
+    capped = (hues & above)[np.maximum(top, 0), cols] & (top > 0)
     unsure = capped & (top >= horizon - settings.colour_horizon_rows * scale)
     return other & meets & ~unsure, np.asarray(bottom, dtype=np.intp)
 
@@ -157,8 +166,8 @@ def depth_from_colour(
     step = settings.depth_stride
     floor = floor_mask(index, colours)[:, ::step]
     horizon = cy - fy * math.tan(pitch)  # the image row of the camera's own height, far off
-    edges = colour_edges(np.ascontiguousarray(hsv[:, ::step]), settings)
-    standing, bottom = standing_runs(floor, edges, horizon, settings)
+    edges, hues = colour_edges(np.ascontiguousarray(hsv[:, ::step]), settings)
+    standing, bottom = standing_runs(floor, edges, hues, horizon, settings)
     slope = (np.arange(rows, dtype=np.float32) - cy) / fy  # ray's downward slope, camera frame
     cos_p, sin_p = math.cos(pitch), math.sin(pitch)
     down = slope * cos_p + sin_p  # > 0: the ray meets the ground

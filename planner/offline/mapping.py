@@ -2,9 +2,12 @@
 
 The camera's cells go on the map with the pose (`LocalMap.integrate`); the body's own footprint
 is free, since it stands there. Where a forward skill made no progress, what stopped it goes on
-the map `felt_ahead` in front of the body: a walk stopped by nothing the camera saw was most
-likely stopped by something low under its view (climbable); a climb, a crawl or a second failed
-walk there means a wall.
+the map `felt_ahead` in front of the body: with depth, a walk stopped by nothing the camera saw
+was most likely stopped by something low under its view (climbable); a climb, a crawl or a
+second failed walk there means a wall. Judged from colour, low things are seen (their run ends
+where the floor comes back) but a seat's underside is not: a walk stopped by nothing seen is
+felt as an overhang (crawl next), a crawl stopped there as something low (climb next), and
+what stops a climb too as a wall.
 """
 
 from __future__ import annotations
@@ -27,9 +30,8 @@ def update_map(
     settings: OfflineSettings,
     from_colour: bool = False,
 ) -> None:
-    """Put this frame in the map; where a move made no progress, put what the body felt.
-    Judged from colour, a climb stopped where a walk was is an overhang more likely than a
-    wall (colour places an underside far behind it, so the wall would have been seen)."""
+    """Put this frame in the map; where a move made no progress, put what the body felt
+    (`from_colour`: judged without depth, where an overhang is the likelier thing unseen)."""
     if memory.local_map is None:
         memory.local_map = LocalMap(settings, memory.x, memory.y)
     local_map = memory.local_map
@@ -43,8 +45,11 @@ def update_map(
     fy = memory.y + sign * settings.felt_ahead * math.sin(memory.yaw)
     felt = local_map.kind_at(fx, fy)
     kind = CellKind.BLOCKED
-    if skill is Skill.WALK and felt not in (CellKind.CLIMB, CellKind.BLOCKED):
+    if from_colour:
+        if skill is Skill.WALK and felt not in (CellKind.CRAWL, CellKind.CLIMB, CellKind.BLOCKED):
+            kind = CellKind.CRAWL
+        elif skill is Skill.CRAWL and felt is CellKind.CRAWL:
+            kind = CellKind.CLIMB
+    elif skill is Skill.WALK and felt not in (CellKind.CLIMB, CellKind.BLOCKED):
         kind = CellKind.CLIMB
-    elif from_colour and skill is Skill.CLIMB and felt is CellKind.CLIMB:
-        kind = CellKind.CRAWL
     local_map.set_disc(fx, fy, settings.felt_radius, kind)

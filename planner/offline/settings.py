@@ -96,6 +96,19 @@ class OfflineSettings(DecisionSettings):
         description="Without depth, a colour run is cut where its hue changes only between "
         "pixels at least this saturated (OpenCV HSV): walls, sky and shade change no hue.",
     )
+    colour_edge_grey: int = Field(
+        default=30,
+        ge=0,
+        le=255,
+        description="Without depth, a run is also cut between a grey pixel (at most this "
+        "saturated) and a tinted one (at least `colour_edge_tint`): a cushion before a wall.",
+    )
+    colour_edge_tint: int = Field(
+        default=50,
+        ge=0,
+        le=255,
+        description="Without depth, how saturated the tinted side of a grey/tinted edge is.",
+    )
     colour_edge_hue: int = Field(
         default=20,
         ge=1,

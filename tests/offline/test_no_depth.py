@@ -56,7 +56,8 @@ def test_the_planner_climbs_a_log_it_sees_only_in_colour() -> None:
 
 def test_a_slope_ending_in_another_hue_below_the_horizon_is_of_unknown_height() -> None:
     """Brown ground rising 0.25 m with a green hedge behind: the brown run's top could be a
-    hill's crest, so no face is placed; with a grey wall behind, it is one face, too tall."""
+    hill's crest, so no face is placed; with a grey wall behind, the brown run ends where the
+    grey begins and is a face where it stands."""
     settings = OfflineSettings()
     camera = syn.intrinsics()
     model = camera_model(camera, (camera.height_px, camera.width), settings)
@@ -71,6 +72,23 @@ def test_a_slope_ending_in_another_hue_below_the_horizon_is_of_unknown_height() 
         if placed:  # the face where it stands (its top surface, seen behind, is not a face)
             front = rows[depth[rows, centre] < depth[rows, centre].min() + 0.1]
             assert np.allclose(judged[front, centre], depth[front, centre], atol=0.1)
+
+
+def test_a_cushion_against_a_grey_wall_is_climbable_without_depth() -> None:
+    """No floor shows between a 12 cm cushion and the white wall right behind it: the run of
+    other colours would reach the top of the image and read as a wall at the cushion. A tinted
+    run ending in grey ends there (`colour_edge_grey`, `colour_edge_tint`): the cushion is low,
+    the wall above meets no floor and is left out."""
+    cushion = syn.step(1.0, 0.12, length=0.3)
+    ahead = _judge([cushion, syn.wall(1.3)]).ahead
+    assert ahead.kind is ObstacleKind.CLIMBABLE, ahead
+    assert abs(ahead.distance - 1.0) < 0.15
+    grey = OfflineSettings(use_depth=False, colour_edge_tint=255)  # no grey/tinted edges
+    camera = syn.intrinsics()
+    scene = ColourPerception(grey).judge(
+        syn.render([cushion, syn.wall(1.3)], camera)[0], camera, FloorColours(), (0, 0, 0), FIRST
+    )
+    assert scene.ahead.kind is ObstacleKind.BLOCKED  # what it read before
 
 
 def test_floor_colours_are_learned_only_once_walked_over() -> None:
@@ -94,16 +112,23 @@ def test_floor_colours_are_learned_only_once_walked_over() -> None:
     assert not colours.known[3], "walked sideways of the strip, not over it"
 
 
-def test_a_climb_stopped_where_a_walk_was_is_felt_as_an_overhang_from_colour() -> None:
+def test_from_colour_a_stopped_walk_is_felt_as_an_overhang_then_as_something_low() -> None:
+    """Without depth a seat's underside is not seen, so a walk stopped where the view was clear
+    is felt as an overhang (crawl next), a crawl stopped there as something low (climb next),
+    and a climb stopped there too as a wall. With depth the low thing comes first."""
     empty = CellLabels(np.zeros(0, np.float32), np.zeros(0, np.float32), np.zeros(0, np.uint8))
 
-    def felt(from_colour: bool) -> CellKind:
+    def felt(from_colour: bool, *skills: Skill) -> CellKind:
         memory = Memory()
-        for skill in (Skill.WALK, Skill.CLIMB):
+        for skill in skills:
             outcome = StepOutcome(skill, Magnitude.SMALL, 0.0, 0.0, 0.0, False)
             update_map(memory, empty, outcome, NO_DEPTH, from_colour)
         assert memory.local_map is not None
         return memory.local_map.kind_at(NO_DEPTH.felt_ahead, 0.0)
 
-    assert felt(from_colour=True) is CellKind.CRAWL
-    assert felt(from_colour=False) is CellKind.BLOCKED
+    walk, crawl, climb = Skill.WALK, Skill.CRAWL, Skill.CLIMB
+    assert felt(True, walk) is CellKind.CRAWL
+    assert felt(True, walk, crawl) is CellKind.CLIMB
+    assert felt(True, walk, crawl, climb) is CellKind.BLOCKED
+    assert felt(False, walk) is CellKind.CLIMB
+    assert felt(False, walk, climb) is CellKind.BLOCKED
