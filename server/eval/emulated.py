@@ -59,7 +59,7 @@ class EmulatorSlot:
             course, trial.seed, port=self.udp_port, camera_port=self.http_port
         )
         async with emulator:
-            self.udp_port, self.http_port = emulator.address[1], emulator.mjpeg.port
+            self.udp_port, self.http_port = emulator.address[1], emulator.http.port
             log.info("trial %s on emulator udp %d http %d", trial.key, *self.ports)
             yield self.for_emulator(emulator.camera_url)
 
