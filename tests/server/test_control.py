@@ -26,11 +26,12 @@ async def test_stop_mid_skill_leaves_robot_still(server: LiveServer, lab: Lab) -
     assert stopped["state"] == "stopped", stopped
     assert stopped["end_reason"] == "operator stop"
     # The robot must be still within 100 ms; the reply also waits for the cut-short step and
-    # the end to be committed, which a loaded database may take longer over.
+    # the end to be committed, which a loaded database may take longer over (PostgreSQL
+    # beside a full test run: 1.11 s once).
     robot = lab.robots[0]
     assert not robot.moving
     assert robot.stops and robot.stops[0] - t0 < 0.1
-    assert elapsed < 1.0, elapsed
+    assert elapsed < 2.0, elapsed
     detail = await server.get(created["id"])
     assert detail["steps"][-1]["stopped"] is True
     assert detail["steps"][-1]["error"] == "stopped during the skill"

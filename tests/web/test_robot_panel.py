@@ -101,11 +101,12 @@ def robot_service(
 
 @pytest.fixture(scope="module")
 def falling_service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveService]:
-    """A robot that falls 4 s into its first walk (the page is open by then), emulated in its
-    own process: a trial moves it at 500 Hz, which a thread beside a busy service and browser
-    driver cannot promise."""
+    """A robot that falls 8 s into its first walk (the page is open by then: a loaded box once
+    ran the emulator's sim 2.5 s behind the wall clock, and a 4 s fall came before the page),
+    emulated in its own process: a trial moves it at 500 Hz, which a thread beside a busy
+    service and browser driver cannot promise."""
     flags = ("--course", "indoor-1", "--camera-port", "0", "--no-depth", "--battery", "80")
-    with EmulateProcess(*flags, "--fall-after", "4") as emu:
+    with EmulateProcess(*flags, "--fall-after", "8") as emu:
         data_dir = tmp_path_factory.mktemp("vlmpc-robot-fall")
         yield from serve(robot_settings(data_dir, emu.port, emu.camera_url))
 
