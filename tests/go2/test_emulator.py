@@ -106,9 +106,10 @@ async def test_move_is_held_about_one_second_then_the_body_stops(
     walking = await _until(sport, lambda s: s.velocity[0] > 0.4 and s.mode == 3, 1.0)
     stopped = await _until(sport, lambda s: abs(s.velocity[0]) < 0.02, 3.0)
     assert walking - sent < 0.5
-    # Held for about 1 s as the robot does, then the controller's lag (tau 0.05 s) stops it.
+    # Held for about 1 s as the robot does, then the controller's lag (tau 0.05 s) stops it;
+    # the upper bound leaves a loaded box's state stream room (1.55 s once in a full run).
     assert MOVE_HOLD_S == 1.0
-    assert 0.95 < stopped - sent < 1.5
+    assert 0.95 < stopped - sent < 2.0
     state = await sport.next_state()
     assert state.mode == SportMode.BALANCE_STAND
     assert 0.3 < state.position[0] < 0.75  # about 0.5 m/s for about 1 s
