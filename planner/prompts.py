@@ -14,6 +14,7 @@ format (re-asked once, then a no-motion step).
 
 from __future__ import annotations
 
+import functools
 import re
 import string
 from dataclasses import dataclass
@@ -258,7 +259,22 @@ class PromptSet:
 def prompts_for_table(offered: tuple[Skill, ...] | frozenset[Skill]) -> str | None:
     """The shipped preset whose prompts offer exactly `offered` (a skill table's), or None."""
     wanted = frozenset(offered)
-    return next((name for name in PROMPT_PRESETS if load_prompts(name).skills == wanted), None)
+    return next((name for name in PROMPT_PRESETS if _preset_skills(name) == wanted), None)
+
+
+def default_prompts_for(offered: tuple[Skill, ...] | frozenset[Skill]) -> str:
+    """The preset a table's model methods get unless told otherwise: the paper's for a table
+    that offers every skill, else the one that offers exactly its skills (the paper's when
+    none does; the planner then refuses it)."""
+    if frozenset(offered) == frozenset(Skill):
+        return DEFAULT_PROMPTS
+    return prompts_for_table(offered) or DEFAULT_PROMPTS
+
+
+@functools.cache
+def _preset_skills(name: str) -> frozenset[Skill]:
+    """The actions a shipped preset offers (its file is read once per process)."""
+    return load_prompts(name).skills
 
 
 def load_prompts(name_or_path: str | Path = DEFAULT_PROMPTS) -> PromptSet:

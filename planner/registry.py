@@ -19,7 +19,7 @@ from planner.errors import PromptError
 from planner.examples import load_examples
 from planner.history import HistoryPolicy
 from planner.images import ImageSettings
-from planner.prompts import DEFAULT_PROMPTS, PromptSet, Task, load_prompts, prompts_for_table
+from planner.prompts import DEFAULT_PROMPTS, PromptSet, Task, default_prompts_for, load_prompts
 from planner.random_planner import MagnitudePolicy, RandomPlanner, parse_magnitude_policy
 from planner.skills import SkillTable
 from planner.vlm_planner import VlmPlanner
@@ -65,8 +65,8 @@ def _prompts_for(options: PlannerOptions) -> PromptSet:
     that offers exactly its skills in place of the default. Prompts that offer the model a
     skill the table lacks (or leave one out) are refused."""
     prompts, table = options.prompts, options.skills
-    if table is not None and table.unavailable and prompts == DEFAULT_PROMPTS:
-        prompts = prompts_for_table(table.offered) or prompts
+    if table is not None and prompts == DEFAULT_PROMPTS:
+        prompts = default_prompts_for(table.offered)
     prompt_set = prompts if isinstance(prompts, PromptSet) else load_prompts(prompts)
     if table is not None and prompt_set.skills != frozenset(table.offered):
         offered = [s.value for s in table.offered]

@@ -29,7 +29,6 @@ GROUP_SOLID, GROUP_DECOR, GROUP_HULL, GROUP_ROBOT, GROUP_ROBOT_VISUAL, GROUP_WAL
 
 TRUNK_HALF = (0.19, 0.095, 0.055)  # Go1 trunk 0.38 x 0.19 x 0.11 m
 HEAD_POS, HEAD_HALF = (0.235, 0.0, 0.03), (0.05, 0.06, 0.045)
-ROBOT_TOP = HEAD_POS[2] + HEAD_HALF[2]  # the head's top is the highest point, above the trunk
 LEGS_HALF = (0.24, 0.14, 0.08)  # legs' footprint 0.48 x 0.28 m, 0.16 m of leg height blocked
 HEAD_POINT = (0.28, 0.0)  # where "the robot's head" is for the success radius, trunk frame
 CAMERA_POS = (0.265, 0.0, 0.045)  # inside the head hull, 2 cm behind its front face
@@ -147,7 +146,6 @@ GO1 = Body("go1", STEP_WALK)
 #: The Go2's ordinary gait steps onto curbs and stairs (Unitree gives about 15-16 cm for the
 #: Go2); the sim keeps it at its own climb step, 13 cm, below that figure.
 GO2 = Body("go2", STEP_CLIMB, GO2_SHAPE)
-BODIES = {body.name: body for body in (GO1, GO2)}
 
 
 @dataclass(frozen=True, slots=True)

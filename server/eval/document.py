@@ -133,7 +133,7 @@ def provenance(
 ) -> dict[str, Any]:
     """What produced the figures: code, interpreter, packages, machine and settings (with the
     prices of the sweep's models, so a re-rendered report costs them the same)."""
-    from planner.prompts import DEFAULT_PROMPTS, prompts_for_table
+    from planner.prompts import default_prompts_for
     from planner.skills import load_skill_table
     from server.backends import default_backends
 
@@ -141,10 +141,7 @@ def provenance(
     # the prompts a model was given for it.
     backend_table = default_backends().get(spec.backend).skill_table
     skill_table = backend_table or settings.defaults.skill_table
-    offered = load_skill_table(skill_table)
-    prompts = (
-        prompts_for_table(offered.offered) if offered.unavailable else None
-    ) or DEFAULT_PROMPTS
+    prompts = default_prompts_for(load_skill_table(skill_table).offered)
     runner = settings.runner
     return {
         "vlmpc_version": _version("vlmpc"),
