@@ -205,7 +205,12 @@ async def test_close_leaves_the_robot_still(emulator: Go1Emulator) -> None:
     await drv.drive(TABLE.command(Skill.WALK, Magnitude.SMALL))
     await emulator.wait_for_command(walking, within=1.0)
     await drv.close()
-    assert emulator.last_command is not None and still(emulator.last_command.cmd)
+    # The still packets close sent may still be in the socket when it returns (a loaded box
+    # once read the walking one last): checked and waited for without yielding in between.
+    assert emulator.last_command is not None
+    if not still(emulator.last_command.cmd):
+        await emulator.wait_for_command(still, within=1.0)
+    assert still(emulator.last_command.cmd)
 
 
 async def test_connect_to_a_silent_address_fails_with_link_lost() -> None:
