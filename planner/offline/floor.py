@@ -20,6 +20,7 @@ ladder, and the felt obstacles on the local map).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -33,6 +34,8 @@ _BINS = (18, 16, 8)
 _STRIP_ROWS = 0.12
 #: a colour counts as floor when the strip has at least this share of its pixels in that bin
 _MIN_SHARE = 0.003
+#: hues this close (OpenCV units, 20 deg) are one colour above and below a seat
+_SAME_HUE = 10
 #: reference image height the row counts in the settings are given for (240 rows)
 _REFERENCE_ROWS = 240
 
@@ -69,34 +72,47 @@ def floor_mask(
     return cv2.morphologyEx(floor, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
 
 
-def colour_edges(
-    hsv: npt.NDArray[np.uint8], settings: OfflineSettings
-) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
-    """Per pixel: does a different colour begin just above it (row r vs r - 1)? (cuts, hues):
-    `hues` between two clearly coloured sides of distinct hue (dirt below a hedge), where
-    what is below may be a slope rising to what is above; `cuts` also between a grey side and
-    a tinted one (a cushion before a white wall, a bush below the sky), where the tinted side
-    ends. Dim pixels and shading within one hue (a bush, a grey-blue couch) make no edge."""
+@dataclass(frozen=True, slots=True)
+class ColourEdges:
+    """Where a different colour begins just above a pixel (row r vs r - 1), and the hue."""
+
+    #: between two clearly coloured sides of distinct hue (dirt below a hedge), where what is
+    #: below may be a slope rising to what is above
+    hues: npt.NDArray[np.bool_]
+    #: also between a grey side and a tinted one (a cushion before a white wall, a bush below
+    #: the sky), where the tinted side ends
+    cuts: npt.NDArray[np.bool_]
+    #: each pixel's hue, median-blurred (OpenCV 0-179)
+    hue: npt.NDArray[np.int32]
+
+
+def _hue_apart(a: npt.NDArray[np.int32], b: npt.NDArray[np.int32]) -> npt.NDArray[np.int32]:
+    """How far apart two hues are on the hue circle (OpenCV units, 0-90)."""
+    apart = np.abs(a - b)
+    return np.minimum(apart, 180 - apart)
+
+
+def colour_edges(hsv: npt.NDArray[np.uint8], settings: OfflineSettings) -> ColourEdges:
+    """The colour edges of an image. Dim pixels and shading within one hue (a bush, a
+    grey-blue couch) make no edge."""
     hue = cv2.medianBlur(hsv[..., 0], 5).astype(np.int32)
     sat = cv2.medianBlur(hsv[..., 1], 5)
     coloured = sat >= settings.colour_edge_saturation
     # the boundary above row r: rows r - 1 and r (the blur took the noise, and a median keeps
     # a step a step)
     hues = np.zeros(hue.shape, dtype=np.bool_)
-    apart = np.abs(hue[1:] - hue[:-1])
-    apart = np.minimum(apart, 180 - apart) >= settings.colour_edge_hue
+    apart = _hue_apart(hue[1:], hue[:-1]) >= settings.colour_edge_hue
     hues[1:] = apart & coloured[1:] & coloured[:-1]
     grey = sat <= settings.colour_edge_grey
     tinted = sat >= settings.colour_edge_tint
     cuts = hues.copy()
     cuts[1:] |= (grey[1:] & tinted[:-1]) | (tinted[1:] & grey[:-1])
-    return cuts, hues
+    return ColourEdges(hues, cuts, hue)
 
 
 def standing_runs(
     floor: npt.NDArray[np.bool_],
-    edges: npt.NDArray[np.bool_],
-    hues: npt.NDArray[np.bool_],
+    edges: ColourEdges,
     horizon: float,
     settings: OfflineSettings,
 ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.intp]]:
@@ -104,10 +120,12 @@ def standing_runs(
     face, and per pixel the image row where its run meets the floor. Floor-coloured gaps
     of up to `colour_gap_rows` inside a run belong to it (a highlight on a bush); runs
     shorter than `colour_min_rows` are noise. A run is cut where another colour begins
-    (`edges`); the part above does not meet the floor, and a run that ends in another hue
-    (`hues`) below the horizon (`colour_horizon_rows` margin) may be a slope rising to that
-    height or a step in front of something: its height is unknown, so it is left out (a dirt
-    hill in front of a hedge)."""
+    (`edges.cuts`); the part above does not meet the floor, and a run that ends in another
+    hue (`edges.hues`) below the horizon (`colour_horizon_rows` margin) may be a slope rising
+    to that height or a step in front of something: its height is unknown, so it is left out
+    (a dirt hill in front of a hedge). Unless that hue is a thin band with the run's own hue
+    above it (`colour_seat_rows`): then the band is a seat in front, and the run goes on
+    behind it (a hedge behind a bench, whose seat is at the camera's height)."""
     rows = floor.shape[0]
     scale = rows / _REFERENCE_ROWS
     # odd kernel lengths: an even one is anchored off-centre and shifts every run by a row
@@ -119,21 +137,43 @@ def standing_runs(
     below[:-1] = other[1:]
     above = np.zeros_like(other)
     above[1:] = other[:-1]
-    cut_below = np.zeros_like(edges)
-    cut_below[:-1] = edges[1:]
+    cut_below = np.zeros_like(edges.cuts)
+    cut_below[:-1] = edges.cuts[1:]
     r = np.arange(rows)[:, None]
     on_floor = other & ~below
     # a pixel's run starts at the first run start at or below it, and ends at the last end
     # at or above it
     starts = np.where(on_floor | (other & cut_below), r, rows)
     bottom = np.minimum(np.minimum.accumulate(starts[::-1], axis=0)[::-1], rows - 1)
-    ends = np.where(other & (~above | edges), r, -1)
+    ends = np.where(other & (~above | edges.cuts), r, -1)
     top = np.maximum.accumulate(ends, axis=0)
     cols = np.arange(floor.shape[1])[None, :]
     meets = on_floor[bottom, cols]
-    capped = (hues & above)[np.maximum(top, 0), cols] & (top > 0)
+    capped = (edges.hues & above)[np.maximum(top, 0), cols] & (top > 0)
     unsure = capped & (top >= horizon - settings.colour_horizon_rows * scale)
+    if settings.colour_seat_rows > 0:
+        unsure &= ~_under_a_band(top, other, edges, settings.colour_seat_rows * scale)
     return other & meets & ~unsure, np.asarray(bottom, dtype=np.intp)
+
+
+def _under_a_band(
+    top: npt.NDArray[np.intp],
+    other: npt.NDArray[np.bool_],
+    edges: ColourEdges,
+    thickest: float,
+) -> npt.NDArray[np.bool_]:
+    """Per pixel: does its run's top meet a band of another colour at most `thickest` rows
+    thick, with a non-floor colour of the run's own hue above the band?"""
+    rows, width = top.shape
+    cols = np.arange(width)[None, :]
+    r = np.arange(rows)[:, None]
+    # the band above the run's top row t spans rows e..t-1, e the last edge above t
+    last_edge = np.maximum.accumulate(np.where(edges.cuts, r, -1), axis=0)
+    t = np.clip(top, 1, rows - 1)
+    e = last_edge[t - 1, cols]
+    over = np.maximum(e - 1, 0)
+    same = _hue_apart(edges.hue[over, cols], edges.hue[t, cols]) < _SAME_HUE
+    return (top > 0) & (e >= 1) & (t - e <= thickest) & same & other[over, cols]
 
 
 def floor_depth(
@@ -166,8 +206,8 @@ def depth_from_colour(
     step = settings.depth_stride
     floor = floor_mask(index, colours)[:, ::step]
     horizon = cy - fy * math.tan(pitch)  # the image row of the camera's own height, far off
-    edges, hues = colour_edges(np.ascontiguousarray(hsv[:, ::step]), settings)
-    standing, bottom = standing_runs(floor, edges, hues, horizon, settings)
+    edges = colour_edges(np.ascontiguousarray(hsv[:, ::step]), settings)
+    standing, bottom = standing_runs(floor, edges, horizon, settings)
     slope = (np.arange(rows, dtype=np.float32) - cy) / fy  # ray's downward slope, camera frame
     cos_p, sin_p = math.cos(pitch), math.sin(pitch)
     down = slope * cos_p + sin_p  # > 0: the ray meets the ground

@@ -123,6 +123,13 @@ class OfflineSettings(DecisionSettings):
         "(at 240) above the horizon is of unknown height (a 0.3 m dirt hill's crest is 1-2 "
         "rows below it); ending higher, it is taller than the camera: a wall.",
     )
+    colour_seat_rows: int = Field(
+        default=16,
+        ge=0,
+        description="Without depth, a run ending in another hue is still a face when that hue "
+        "is a band at most this many rows (at 240) thick with the run's own hue again above it: "
+        "a bench seat before a hedge, which goes on behind it (0: off).",
+    )
     colour_climbable_height: float = Field(
         default=0.2,
         gt=0,

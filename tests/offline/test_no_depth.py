@@ -74,6 +74,23 @@ def test_a_slope_ending_in_another_hue_below_the_horizon_is_of_unknown_height() 
             assert np.allclose(judged[front, centre], depth[front, centre], atol=0.1)
 
 
+def test_a_hedge_behind_a_bench_seat_is_a_wall_without_depth() -> None:
+    """A bench seat at the camera's height in front of a hedge caps the hedge's run with
+    another hue below the horizon, which alone would leave the hedge of unknown height (a
+    dead end read as open). The seat is a thin band with the hedge's own hue above it, so the
+    hedge goes on behind it: a wall where it stands (`colour_seat_rows`); off, it is unseen."""
+    hedge = syn.Box(1.6, 2.1, -2.0, 2.0, 0.0, 0.9, GREEN)
+    seat = syn.Box(1.2, 1.6, -1.0, 1.0, 0.28, 0.33)
+    seen = _judge([hedge, seat]).ahead
+    assert seen.kind is ObstacleKind.BLOCKED, seen
+    assert abs(seen.distance - 1.6) < 0.15
+    camera = syn.intrinsics()
+    rgb = syn.render([hedge, seat], camera)[0]
+    off = OfflineSettings(use_depth=False, colour_seat_rows=0)
+    unseen = ColourPerception(off).judge(rgb, camera, FloorColours(), (0, 0, 0), FIRST).ahead
+    assert unseen.kind is ObstacleKind.NONE, unseen
+
+
 def test_a_cushion_against_a_grey_wall_is_climbable_without_depth() -> None:
     """No floor shows between a 12 cm cushion and the white wall right behind it: the run of
     other colours would reach the top of the image and read as a wall at the cushion. A tinted
