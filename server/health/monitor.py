@@ -102,6 +102,11 @@ class HealthMonitor:
         self._sample_lock = asyncio.Lock()
         self._sampled_at: float | None = None
         self._sampled_wall: float | None = None
+        #: bumped whenever what a sample would read changed (a trial began or ended, a probe was
+        #: asked for); a sample is current only if it began after the last bump, so one taken
+        #: while a trial was starting is not kept for a period after the trial began
+        self._changes = 0
+        self._sampled_changes = -1
         self.sample_no = 0
         self._watchers: set[Watcher] = set()
         self._touched: dict[str, float] = {}
@@ -118,7 +123,7 @@ class HealthMonitor:
             self._touched[name] = now
             seen = self._seen.get(name)
             if seen is not None and seen.source == "idle":
-                self._sampled_at = None  # newly asked for: probe it now, not a period later
+                self._changed()  # newly asked for: probe it now, not a period later
         self.ensure_running()
 
     def ensure_running(self) -> None:
@@ -160,8 +165,12 @@ class HealthMonitor:
     def _stale(self) -> bool:
         return (
             self._sampled_at is None
+            or self._sampled_changes != self._changes
             or time.monotonic() - self._sampled_at > self.health.sample_period_s
         )
+
+    def _changed(self) -> None:
+        self._changes += 1
 
     # ----------------------------------------------------------------- trials
     @contextlib.asynccontextmanager
@@ -175,7 +184,7 @@ class HealthMonitor:
             yield
         finally:
             self._held[backend] -= 1
-            self._sampled_at = None  # the next reader sees the trial (or the idle robot) at once
+            self._changed()  # the next reader sees the trial (or the idle robot) at once
             self._wake.set()
 
     def note_estop(self, backend: str) -> None:
@@ -202,8 +211,10 @@ class HealthMonitor:
             if self._sampled_at is not None and not self._stale():
                 return
             physical = [e for e in self.backends.entries() if e.physical and e.available()]
+            changes = self._changes
             await asyncio.gather(*(self._sample_backend(e) for e in physical))
             self.sample_no += 1
+            self._sampled_changes = changes
             self._sampled_at = time.monotonic()
             self._sampled_wall = time.time()
             for entry in self.backends.entries():
@@ -294,11 +305,11 @@ class HealthMonitor:
     async def _run(self) -> None:
         try:
             while not self._closed and (self._watched() or self._trial_running()):
+                self._wake.clear()  # before, so a change during the sample wakes the next
                 try:
                     await self.sample()
                 except Exception:
                     log.exception("robot health sample failed")
-                self._wake.clear()
                 with contextlib.suppress(TimeoutError):
                     await asyncio.wait_for(self._wake.wait(), self.health.sample_period_s)
         finally:
