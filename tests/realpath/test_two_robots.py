@@ -79,7 +79,9 @@ async def test_two_trials_at_once_one_per_robot_and_one_stop_for_both(
         robots = {r["name"]: r for r in (await server.client.get("/api/robots")).json()}
         for name, episode in zip(NAMES, started, strict=True):
             health = robots[name]
-            assert health["backend"] == "emulator" and health["episode_id"] == episode["id"]
+            now = await server.get(episode["id"])
+            seen = (health["episode_id"], health["sample"], now["state"], now["end_reason"])
+            assert health["backend"] == "emulator" and health["episode_id"] == episode["id"], seen
             assert health["link"]["link_up"] and health["link"]["battery_soc"] is not None
         busy = await server.client.post(
             "/api/episodes", json={"robot": "emu-a", "method": "scripted"}, headers=server.auth
