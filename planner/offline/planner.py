@@ -21,6 +21,7 @@ from planner.base import Decision, Planner
 from planner.offline.colour_scene import ColourPerception, FloorColours
 from planner.offline.mapping import update_map
 from planner.offline.memory import Memory
+from planner.offline.parallax import MotionStereo
 from planner.offline.perception import Perception
 from planner.offline.progress import TURN_SKILLS, ProgressTracker
 from planner.offline.reply import compose
@@ -37,9 +38,12 @@ class _State:
     memory: Memory
     tracker: ProgressTracker
     floor: FloorColours
+    stereo: MotionStereo
 
     def copy(self) -> _State:
-        return _State(self.memory.copy(), self.tracker.copy(), self.floor.copy())
+        return _State(
+            self.memory.copy(), self.tracker.copy(), self.floor.copy(), self.stereo.copy()
+        )
 
 
 class OfflinePlanner(Planner):
@@ -59,7 +63,7 @@ class OfflinePlanner(Planner):
         self._state = self._fresh()
 
     def _fresh(self) -> _State:
-        return _State(Memory(), ProgressTracker(self.settings), FloorColours())
+        return _State(Memory(), ProgressTracker(self.settings), FloorColours(), MotionStereo())
 
     def reset(self) -> None:
         self._state = self._fresh()
@@ -88,7 +92,7 @@ class OfflinePlanner(Planner):
         if depth is None and self.settings.floor_from_colour:
             pose = (memory.x, memory.y, memory.yaw)
             scene = self._colour.judge(
-                observation.rgb, observation.intrinsics, state.floor, pose, outcome
+                observation.rgb, observation.intrinsics, state.floor, state.stereo, pose, outcome
             )
         else:
             scene = self._perception.judge(observation.rgb, depth, observation.intrinsics)
