@@ -19,7 +19,6 @@ import numpy as np
 import numpy.typing as npt
 
 from planner.offline.floor import colour_index, depth_from_colour, strip_colours, to_hsv
-from planner.offline.parallax import Frame, MotionStereo, grey, parallax_depth
 from planner.offline.perception import Perception, Scene, camera_model
 from planner.offline.progress import StepOutcome
 from planner.offline.settings import OfflineSettings
@@ -71,12 +70,10 @@ class ColourPerception:
         rgb: npt.NDArray[np.uint8],
         intrinsics: CameraIntrinsics | None,
         colours: FloorColours,
-        stereo: MotionStereo,
         pose: tuple[float, float, float],
         outcome: StepOutcome,
     ) -> Scene:
-        """Judge one frame from colour, learning the floor's colours as the body walks; with
-        `parallax`, the depth measured at edges against the last frame replaces colour's."""
+        """Judge one frame from colour, learning the floor's colours as the body walks."""
         walked = outcome.skill is Skill.WALK and outcome.progress is not False
         colours.learn(pose, walked, self.settings.colour_learn_distance)
         hsv = to_hsv(rgb)
@@ -84,17 +81,6 @@ class ColourPerception:
         colours.wait(strip_colours(index), pose)
         camera = camera_model(intrinsics, rgb.shape[:2], self.settings)
         depth = depth_from_colour(hsv, index, camera, self.settings, colours.known)
-        if self.settings.parallax:
-            frame = Frame(grey(rgb), camera, pose)
-            if stereo.last is not None:
-                measured = parallax_depth(stereo.last, frame, self.settings)
-                if measured is not None:
-                    # only what stands nearer than colour says: colour places a face standing
-                    # on the floor well, and cannot see one that floats (a seat's edge)
-                    share = self.settings.parallax_nearer
-                    nearer = (measured > 0) & ((depth == 0) | (measured < depth * share))
-                    depth = np.where(nearer, measured, depth)
-            stereo.last = frame
         goal = self.perception.find_goal(rgb, depth, intrinsics, measured=False)
         scene = self.perception.judge_depth(depth, intrinsics, goal)
         return replace(scene, from_colour=True, obscured=False)

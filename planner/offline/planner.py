@@ -21,7 +21,6 @@ from planner.base import Decision, Planner
 from planner.offline.colour_scene import ColourPerception, FloorColours
 from planner.offline.mapping import update_map
 from planner.offline.memory import Memory
-from planner.offline.parallax import MotionStereo
 from planner.offline.perception import Perception
 from planner.offline.progress import TURN_SKILLS, ProgressTracker
 from planner.offline.reply import compose
@@ -38,12 +37,9 @@ class _State:
     memory: Memory
     tracker: ProgressTracker
     floor: FloorColours
-    stereo: MotionStereo
 
     def copy(self) -> _State:
-        return _State(
-            self.memory.copy(), self.tracker.copy(), self.floor.copy(), self.stereo.copy()
-        )
+        return _State(self.memory.copy(), self.tracker.copy(), self.floor.copy())
 
 
 class OfflinePlanner(Planner):
@@ -63,7 +59,7 @@ class OfflinePlanner(Planner):
         self._state = self._fresh()
 
     def _fresh(self) -> _State:
-        return _State(Memory(), ProgressTracker(self.settings), FloorColours(), MotionStereo())
+        return _State(Memory(), ProgressTracker(self.settings), FloorColours())
 
     def reset(self) -> None:
         self._state = self._fresh()
@@ -92,7 +88,7 @@ class OfflinePlanner(Planner):
         if depth is None and self.settings.floor_from_colour:
             pose = (memory.x, memory.y, memory.yaw)
             scene = self._colour.judge(
-                observation.rgb, observation.intrinsics, state.floor, state.stereo, pose, outcome
+                observation.rgb, observation.intrinsics, state.floor, pose, outcome
             )
         else:
             scene = self._perception.judge(observation.rgb, depth, observation.intrinsics)

@@ -137,63 +137,6 @@ class OfflineSettings(DecisionSettings):
         "the top of a deep low obstacle (a 0.5 m cushion, a 0.3 m curb) is seen at its far "
         "edge, so its height is over-estimated (an 11 cm cushion 1.2 m ahead reads 15 cm).",
     )
-    parallax: bool = Field(
-        default=False,
-        description="Without depth, measure depth at image edges from the last two decision "
-        "frames and the odometry between them (`parallax.py`: motion stereo), and put those "
-        "points into the colour depth image.",
-    )
-    parallax_baseline: float = Field(
-        default=0.05,
-        gt=0,
-        description="Motion stereo only when the camera moved at least this far (metres) "
-        "between the two frames.",
-    )
-    parallax_edge: int = Field(
-        default=80,
-        ge=1,
-        description="Motion stereo looks at pixels whose 3x3 Sobel |gx| + |gy| is at least "
-        "this (grey levels): where a match can be found.",
-    )
-    parallax_points: int = Field(
-        default=1500,
-        ge=1,
-        description="Motion stereo measures at most this many edge pixels (every k-th when "
-        "there are more): a lawn's texture is edges everywhere.",
-    )
-    parallax_support: int = Field(
-        default=4,
-        ge=0,
-        description="Motion stereo keeps a point only when this many of its neighbours (within "
-        "two grid steps) have its depth within 10 percent.",
-    )
-    parallax_nearer: float = Field(
-        default=0.8,
-        gt=0,
-        le=1,
-        description="A motion-stereo point replaces colour's depth only when nearer than this "
-        "share of it (or where colour has none).",
-    )
-    parallax_depths: int = Field(
-        default=48,
-        ge=8,
-        le=256,
-        description="Candidate depths per pixel, even in inverse depth from 0.25 m to max_range.",
-    )
-    parallax_uniqueness: int = Field(
-        default=60,
-        ge=1,
-        le=100,
-        description="A pixel's best match must cost less than this percent of its best rival "
-        "away from it along the line.",
-    )
-    parallax_match: int = Field(
-        default=40,
-        ge=1,
-        le=100,
-        description="A pixel's best match must cost less than this percent of its patch's "
-        "contrast (sum of absolute differences from its mean).",
-    )
     colour_learn_distance: float = Field(
         default=0.7,
         gt=0,

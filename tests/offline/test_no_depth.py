@@ -11,7 +11,6 @@ from planner.offline.colour_scene import ColourPerception, FloorColours
 from planner.offline.floor import floor_depth
 from planner.offline.mapping import update_map
 from planner.offline.memory import Memory
-from planner.offline.parallax import MotionStereo
 from planner.offline.perception import CellKind, CellLabels, ObstacleKind, Scene, camera_model
 from planner.offline.progress import StepOutcome
 from tests.offline import synthetic as syn
@@ -25,9 +24,7 @@ GREEN = (40, 140, 40)
 def _judge(boxes: list[syn.Box]) -> Scene:
     camera = syn.intrinsics()
     rgb, _ = syn.render(boxes, camera)
-    return ColourPerception(NO_DEPTH).judge(
-        rgb, camera, FloorColours(), MotionStereo(), (0, 0, 0), FIRST
-    )
+    return ColourPerception(NO_DEPTH).judge(rgb, camera, FloorColours(), (0, 0, 0), FIRST)
 
 
 def test_colour_is_the_default_without_depth() -> None:
@@ -90,11 +87,7 @@ def test_a_hedge_behind_a_bench_seat_is_a_wall_without_depth() -> None:
     camera = syn.intrinsics()
     rgb = syn.render([hedge, seat], camera)[0]
     off = OfflineSettings(use_depth=False, colour_seat_rows=0)
-    unseen = (
-        ColourPerception(off)
-        .judge(rgb, camera, FloorColours(), MotionStereo(), (0, 0, 0), FIRST)
-        .ahead
-    )
+    unseen = ColourPerception(off).judge(rgb, camera, FloorColours(), (0, 0, 0), FIRST).ahead
     assert unseen.kind is ObstacleKind.NONE, unseen
 
 
@@ -110,12 +103,7 @@ def test_a_cushion_against_a_grey_wall_is_climbable_without_depth() -> None:
     grey = OfflineSettings(use_depth=False, colour_edge_tint=255)  # no grey/tinted edges
     camera = syn.intrinsics()
     scene = ColourPerception(grey).judge(
-        syn.render([cushion, syn.wall(1.3)], camera)[0],
-        camera,
-        FloorColours(),
-        MotionStereo(),
-        (0, 0, 0),
-        FIRST,
+        syn.render([cushion, syn.wall(1.3)], camera)[0], camera, FloorColours(), (0, 0, 0), FIRST
     )
     assert scene.ahead.kind is ObstacleKind.BLOCKED  # what it read before
 
