@@ -187,6 +187,9 @@ class Manifest:
     folder: Path
     finished: dict[str, dict[str, Any]] = field(default_factory=dict)
     started: dict[str, str] = field(default_factory=dict)
+    #: the code's revision, written into each finished record: a folder resumed after a code
+    #: change keeps trials of the old code, and says so (`revisions`)
+    revision: str | None = None
 
     @classmethod
     def open(cls, folder: Path) -> Manifest:
@@ -223,7 +226,12 @@ class Manifest:
         self._append({"event": "started", "key": trial.key, "episode_id": episode_id})
 
     def record_finished(self, trial: Trial, outcome: TrialOutcome) -> None:
-        record = {"event": "finished", **trial.to_dict(), **asdict(outcome)}
+        record = {
+            "event": "finished",
+            **trial.to_dict(),
+            **asdict(outcome),
+            "revision": self.revision,
+        }
         if outcome.done:
             self.finished[trial.key] = record
         self._append(record)
@@ -231,6 +239,15 @@ class Manifest:
     def episode_ids(self, trials: list[Trial]) -> dict[str, str]:
         """Trial key -> episode id for the finished trials among `trials`."""
         return {t.key: self.finished[t.key]["episode_id"] for t in trials if t.key in self.finished}
+
+    def revisions(self, keys: set[str]) -> dict[str, int]:
+        """How many of the finished trials `keys` each code revision ran ("unknown": a record
+        from before revisions were written, or outside a git checkout)."""
+        counts: dict[str, int] = {}
+        for key in sorted(keys):
+            revision = self.finished[key].get("revision") or "unknown"
+            counts[revision] = counts.get(revision, 0) + 1
+        return counts
 
     def unfinished_started(self) -> dict[str, str]:
         """Started trials with no finished record: episodes an interruption may have left open."""

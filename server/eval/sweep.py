@@ -192,9 +192,22 @@ def run_sweep(
     """Run what is missing of `spec`, then report on all of it into `out`."""
     trials = validate(spec, settings)
     settings = absolute(settings)
+    from server.eval.document import git_revision
+
     manifest = Manifest.open(out)
+    manifest.revision = git_revision()
     manifest.write_spec(spec, trials)
     done = asyncio.run(prepare(settings, trials, manifest))
+    kept = manifest.revisions(done)
+    kept.pop(manifest.revision or "unknown", None)
+    if kept:
+        older = ", ".join(f"{count} by {revision}" for revision, count in kept.items())
+        (console or Console(stderr=True)).print(
+            f"{out}: kept {sum(kept.values())} finished trials run by other code ({older}); "
+            f"this code is {manifest.revision or 'unknown'}. A fresh --out runs them again.",
+            highlight=False,
+            markup=False,
+        )
     todo = [t for t in trials if t.key not in done]
     if spec.robots and ray_address:
         raise SweepError("--robots runs one local worker per robot; give it without --ray")
@@ -227,13 +240,16 @@ def write_results(
     result.records = asyncio.run(load())
     courses = [course_info(c, settings) for c in result.spec.courses]
     prices = load_price_table(settings.models.price_table)
+    produced = provenance(settings, result.spec, prices)
+    finished = {t.key for t in result.trials if t.key in manifest.finished}
+    produced["trial_revisions"] = manifest.revisions(finished)
     result.report = write_report(
         result.spec,
         result.records,
         result.out,
         witnesses=witness_seconds(courses),
         prices=record_usd(prices.cost),
-        extra=document_extra(provenance(settings, result.spec, prices), courses),
+        extra=document_extra(produced, courses),
     )
     if plots:
         from server.eval.plots import write_plots

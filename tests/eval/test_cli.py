@@ -66,6 +66,24 @@ def test_ctrl_c_then_resume_runs_only_the_missing_trials(tmp_path: Path) -> None
     assert {r["episode_id"] for r in done_before} <= {r["episode_id"] for r in after}
     report = json.loads((out / "results.json").read_text(encoding="utf-8"))
     assert len(report["trials"]) == TRIALS
+    this_code = report["provenance"]["git_revision"] or "unknown"
+    assert report["provenance"]["trial_revisions"] == {this_code: TRIALS}
+
+    # The trials done before Ctrl-C as if an older commit had run them: kept, and said so.
+    old = {r["episode_id"] for r in done_before}
+    lines = (out / "trials.jsonl").read_text(encoding="utf-8").splitlines()
+    records = [json.loads(line) for line in lines]
+    for record in records:
+        if record["event"] == "finished" and record["episode_id"] in old:
+            record["revision"] = "0ld"
+    (out / "trials.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    again = vlmpc(*args)
+    assert again.returncode == 0, again.stderr
+    said = " ".join((again.stdout + again.stderr).split())
+    assert f"kept {len(old)} finished trials run by other code ({len(old)} by 0ld)" in said, said
+    report = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    revisions = report["provenance"]["trial_revisions"]
+    assert revisions == {"0ld": len(old), this_code: TRIALS - len(old)}, revisions
 
 
 def test_replay_and_export_commands(
