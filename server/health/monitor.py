@@ -4,10 +4,9 @@ What is read, per physical backend:
 - a trial runs on it: its episode's robot (the one the runner drives);
 - no trial, `probe_when_idle`, and someone with the token asked for it (`GET /api/robots`
   asks for every backend; a robot-channel WebSocket for the backends in its `probe` list —
-  the start page names the one chosen in its form): a *probe* robot built like an
-  episode's and connected (idle command only, as `vlmpc go1 status`), closed
-  `probe_linger_s` after the last ask;
-  a probe that cannot connect is retried every `probe_retry_s`; none after an e-stop;
+  the start page names the one chosen in its form): a *probe* robot built like an episode's
+  and connected (idle command only, as `vlmpc go1 status`), closed `probe_linger_s` after the
+  last ask; a probe that cannot connect is retried every `probe_retry_s`; none after an e-stop;
 - otherwise nothing ("idle": not connected).
 A trial's start first takes the backend with `hold()`: the probe is closed and stays closed,
 so only one link ever talks to the robot. The simulated backend is ready when MuJoCo is there.
@@ -100,13 +99,10 @@ class HealthMonitor:
         self._suspended: set[str] = set()
         self._seen: dict[str, _Seen] = {}
         self._sample_lock = asyncio.Lock()
-        self._sampled_at: float | None = None
+        self._sampled_at = 0.0
         self._sampled_wall: float | None = None
-        #: bumped whenever what a sample would read changed (a trial began or ended, a probe was
-        #: asked for); a sample is current only if it began after the last bump, so one taken
-        #: while a trial was starting is not kept for a period after the trial began
-        self._changes = 0
-        self._sampled_changes = -1
+        #: bumped when what a sample reads changed: a sample begun before is not current
+        self._changes, self._sampled_changes = 0, -1
         self.sample_no = 0
         self._watchers: set[Watcher] = set()
         self._touched: dict[str, float] = {}
@@ -123,7 +119,7 @@ class HealthMonitor:
             self._touched[name] = now
             seen = self._seen.get(name)
             if seen is not None and seen.source == "idle":
-                self._changed()  # newly asked for: probe it now, not a period later
+                self._changes += 1  # newly asked for: probe it now, not a period later
         self.ensure_running()
 
     def ensure_running(self) -> None:
@@ -163,14 +159,8 @@ class HealthMonitor:
         return [self.report(entry, method) for entry in self.backends.entries()]
 
     def _stale(self) -> bool:
-        return (
-            self._sampled_at is None
-            or self._sampled_changes != self._changes
-            or time.monotonic() - self._sampled_at > self.health.sample_period_s
-        )
-
-    def _changed(self) -> None:
-        self._changes += 1
+        changed = self._sampled_changes != self._changes
+        return changed or time.monotonic() - self._sampled_at > self.health.sample_period_s
 
     # ----------------------------------------------------------------- trials
     @contextlib.asynccontextmanager
@@ -184,7 +174,7 @@ class HealthMonitor:
             yield
         finally:
             self._held[backend] -= 1
-            self._changed()  # the next reader sees the trial (or the idle robot) at once
+            self._changes += 1  # the next reader sees the trial (or the idle robot) at once
             self._wake.set()
 
     def note_estop(self, backend: str) -> None:
@@ -208,7 +198,7 @@ class HealthMonitor:
     async def sample(self) -> None:
         """Read every backend once, number the sample, set the gauges, tell the watchers."""
         async with self._sample_lock:
-            if self._sampled_at is not None and not self._stale():
+            if not self._stale():
                 return
             physical = [e for e in self.backends.entries() if e.physical and e.available()]
             changes = self._changes
