@@ -56,6 +56,8 @@ class SimMotion:
         #: Obstacles the robot touched in the latest batch of control ticks.
         self.contacts: frozenset[str] = frozenset()
         self.sim_seconds = 0.0
+        #: of those, run under a command to walk or turn (what a skill's distance comes from)
+        self.moving_seconds = 0.0
         self.dropped_seconds = 0.0
         #: Set after every batch of control ticks (clear it, then wait for the next one).
         self.advanced = asyncio.Event()
@@ -138,6 +140,8 @@ class SimMotion:
                 self.body.vx = self.body.vy = self.body.yaw_rate = 0.0
                 return
             clock += seconds
+            if vx or vy or yaw_speed:
+                self.moving_seconds += motion.seconds
             self._update(motion, motion.seconds)
 
     def _update(self, motion: Motion, seconds: float) -> None:

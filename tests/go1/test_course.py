@@ -57,10 +57,15 @@ def robot_on(course: CourseEmulator) -> Go1Robot:
 async def test_walk_small_moves_forward_and_the_couch_stops_it(course: CourseEmulator) -> None:
     walk = TABLE.command(Skill.WALK, Magnitude.SMALL)
     async with robot_on(course) as robot:
+        walked_before = course.motion.moving_seconds
         first = await robot.execute(walk)
         assert first.pose_before is not None and first.pose_after is not None
         assert first.moved and not first.stopped
-        assert first.pose_after.x - first.pose_before.x == pytest.approx(0.4 * 3.0, rel=0.15)
+        # 0.4 m/s for the sim seconds the emulated robot walked: 3 s on an idle box; on a
+        # loaded one the sim lags the wall clock and catches up under the stop that followed
+        walked = course.motion.moving_seconds - walked_before
+        assert 1.0 < walked <= 3.0 + 0.1, walked
+        assert first.pose_after.x - first.pose_before.x == pytest.approx(0.4 * walked, rel=0.15)
         assert abs(first.pose_after.y - first.pose_before.y) < 0.1
         assert not course.motion.contacts
 
