@@ -24,6 +24,8 @@ MANIFEST = "trials.jsonl"
 SPEC_FILE = "sweep.json"
 #: episode states after which a trial counts as done (stopped / interrupted are run again)
 DONE_STATES = frozenset({"succeeded", "timed_out", "failed"})
+#: a finished record's revision when none was written (older records, no git checkout)
+UNKNOWN_REVISION = "unknown"
 #: repeat r of a layout seeded s gives the planner seed s + REPEAT_SEED_STRIDE * r
 REPEAT_SEED_STRIDE = 100_000
 
@@ -240,13 +242,16 @@ class Manifest:
         """Trial key -> episode id for the finished trials among `trials`."""
         return {t.key: self.finished[t.key]["episode_id"] for t in trials if t.key in self.finished}
 
-    def revisions(self, keys: set[str]) -> dict[str, int]:
+    def revisions(self, keys: set[str], *, others_only: bool = False) -> dict[str, int]:
         """How many of the finished trials `keys` each code revision ran ("unknown": a record
-        from before revisions were written, or outside a git checkout)."""
+        from before revisions were written, or outside a git checkout); with `others_only`,
+        only revisions other than this code's."""
         counts: dict[str, int] = {}
         for key in sorted(keys):
-            revision = self.finished[key].get("revision") or "unknown"
+            revision = self.finished[key].get("revision") or UNKNOWN_REVISION
             counts[revision] = counts.get(revision, 0) + 1
+        if others_only:
+            counts.pop(self.revision or UNKNOWN_REVISION, None)
         return counts
 
     def unfinished_started(self) -> dict[str, str]:

@@ -20,7 +20,15 @@ from server.db import repository as repo
 from server.db.engine import is_sqlite, make_engine
 from server.db.migrate import ensure_schema
 from server.eval.local import LocalPool
-from server.eval.plan import DONE_STATES, Manifest, SweepError, SweepSpec, Trial, TrialOutcome
+from server.eval.plan import (
+    DONE_STATES,
+    UNKNOWN_REVISION,
+    Manifest,
+    SweepError,
+    SweepSpec,
+    Trial,
+    TrialOutcome,
+)
 from server.eval.progress import SweepProgress
 from server.eval.ray_pool import RayPool
 from server.eval.report import write_report
@@ -198,13 +206,13 @@ def run_sweep(
     manifest.revision = git_revision()
     manifest.write_spec(spec, trials)
     done = asyncio.run(prepare(settings, trials, manifest))
-    kept = manifest.revisions(done)
-    kept.pop(manifest.revision or "unknown", None)
+    kept = manifest.revisions(done, others_only=True)
     if kept:
         older = ", ".join(f"{count} by {revision}" for revision, count in kept.items())
         (console or Console(stderr=True)).print(
             f"{out}: kept {sum(kept.values())} finished trials run by other code ({older}); "
-            f"this code is {manifest.revision or 'unknown'}. A fresh --out runs them again.",
+            f"this code is {manifest.revision or UNKNOWN_REVISION}. A fresh --out runs them "
+            "again.",
             highlight=False,
             markup=False,
         )
