@@ -14,6 +14,9 @@ from robot_driver.go1.emulator import Go1Emulator
 from robot_driver.go1.link_process import link_dir
 from robot_driver.go1.settings import Go1Settings
 
+#: The link's watchdog times in tests that are not about them (seconds).
+LOADED_BOX_TIMEOUT = 2.0
+
 
 def loopback_settings(port: int, **overrides: object) -> Go1Settings:
     """Driver settings for an emulator on loopback; never a 192.168.x address in tests."""
@@ -22,11 +25,12 @@ def loopback_settings(port: int, **overrides: object) -> Go1Settings:
         "robot_port": port,
         "local_host": "127.0.0.1",
         "local_port": 0,
-        # A loaded 2-core CI box can starve the event loop for a few hundred ms (bench/go1_loop
-        # measured heartbeat gaps of 0.53 s at load 14, and a 0.6 s timeout tripped at load 16):
-        # the tests of those trips set their own (tight) values; the rest must not trip.
-        "heartbeat_timeout": 1.0,
-        "state_timeout": 0.8,
+        # A loaded 2-core CI box can starve the event loop (bench/go1_loop measured heartbeat
+        # gaps of 0.53 s at load 14; clean-clone CI runs saw the test process, which hosts the
+        # emulator, stall 1.05 s): the tests of those trips set their own (tight) values; the
+        # rest must not trip.
+        "heartbeat_timeout": LOADED_BOX_TIMEOUT,
+        "state_timeout": LOADED_BOX_TIMEOUT,
         "connect_timeout": 10.0,
         # One link process per test process and emulator; gone soon after the test.
         "link_socket": str(link_dir() / f"test-{os.getpid()}-{port}.sock"),

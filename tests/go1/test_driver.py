@@ -131,7 +131,7 @@ async def test_silent_state_stream_stops_the_skill_and_raises_link_lost(
     await emulator.wait_for_command(walking, within=2.0)
     await emulator.close()
     with pytest.raises(LinkLostError):
-        await asyncio.wait_for(task, 2.0)
+        await asyncio.wait_for(task, driver.settings.state_timeout + 1.2)
     assert not driver.moving
     assert driver.health().last_trip == "state stream silent"
 

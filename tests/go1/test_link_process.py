@@ -84,7 +84,7 @@ async def test_a_second_controller_is_refused_while_the_first_lives(
 async def test_a_command_with_a_stale_heartbeat_is_refused(
     driver: Go1Driver, emulator: Go1Emulator
 ) -> None:
-    late = time.monotonic() - 1.0
+    late = time.monotonic() - driver.settings.heartbeat_timeout - 0.5
     driver.link._write(motion_frame(late, motion_cmd(WALK), late + 10.0, False))
     await driver.link.period_errors()  # a round trip: the link has handled the frame before it
     await wait_until(lambda: driver.health().stale_commands == 1, 1.0, "stale command counted")

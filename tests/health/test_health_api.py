@@ -16,6 +16,7 @@ from robot_driver.go1.codec import Mode
 from robot_driver.go1.emulated_health import EmulatedHealth
 from robot_driver.go1.emulator import FaultInjection
 from server.events import EpisodeStateEvent, RobotAlertEvent, Subscription
+from tests.go1.conftest import LOADED_BOX_TIMEOUT
 from tests.health.conftest import rig
 from tests.server.harness import TOKEN, next_event
 from tests.server.wsclient import connect
@@ -130,7 +131,7 @@ async def test_a_silent_link_is_an_alert_then_fails_the_trial_as_before(tmp_path
         course.emulator.faults = FaultInjection(drop_rate=1.0)  # the robot goes silent
         alert = await next_alert(events, "link")
         assert alert.action == "watchdog"
-        assert "link degrading" in alert.message and "0.8 s" in alert.message
+        assert "link degrading" in alert.message and f"{LOADED_BOX_TIMEOUT:g} s" in alert.message
         ended = await live.wait_ended(episode["id"])
         assert ended["state"] == "failed" and "state silent" in ended["end_reason"]
 
