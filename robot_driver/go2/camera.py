@@ -34,8 +34,9 @@ log = logging.getLogger(__name__)
 
 #: The SDK client's timeout for one GetImageSample.
 REQUEST_TIMEOUT = 1.0
-#: How long start() waits for videohub's reader to match.
-FIND_TIMEOUT = 5.0
+#: How long start() waits for videohub's reader to match; the backends pass the link's
+#: `connect_timeout`, so a robot that is off is refused after one wait, not the longer of two.
+FIND_TIMEOUT = 2.0
 
 
 def decode_jpeg(data: bytes) -> npt.NDArray[np.uint8] | None:
@@ -80,7 +81,8 @@ class VideohubCamera(Camera):
         if not await rpc.wait_matched(self.find_timeout):
             await self.close()
             raise CameraError(
-                f"{self.name}: no videohub in DDS domain {self.domain} on {self.interface}"
+                f"{self.name}: no videohub in DDS domain {self.domain} on {self.interface} "
+                f"in {self.find_timeout:g} s"
             )
         self._task = loop.create_task(self._pump(rpc), name="go2-videohub")
 

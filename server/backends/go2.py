@@ -28,7 +28,9 @@ def build_go2(spec: BackendSpec) -> Robot:
     go2 = spec.settings.go2
     robot: Robot = robot_module.Go2Robot(
         go2,
-        camera=camera_module.VideohubCamera(go2.domain, go2.interface),
+        camera=camera_module.VideohubCamera(
+            go2.domain, go2.interface, find_timeout=go2.connect_timeout
+        ),
         name=spec.robot or "go2",
         frame_max_age=spec.settings.camera.max_frame_age_s,
     )

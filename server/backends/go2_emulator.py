@@ -28,7 +28,9 @@ def build_go2_emulator(spec: BackendSpec) -> Robot:
     settings = spec.settings.go2.model_copy(update={"domain": emu.domain, "interface": "lo"})
     robot: Robot = robot_module.Go2Robot(
         settings,
-        camera=camera_module.VideohubCamera(emu.domain, "lo", max_fps=emu.videohub_fps),
+        camera=camera_module.VideohubCamera(
+            emu.domain, "lo", max_fps=emu.videohub_fps, find_timeout=settings.connect_timeout
+        ),
         name=spec.robot or "go2-emulator",
         frame_max_age=spec.settings.camera.max_frame_age_s,
     )
