@@ -41,6 +41,13 @@ def loopback_settings(port: int, **overrides: object) -> Go1Settings:
     return Go1Settings.model_validate(values)
 
 
+def loopback_camera(url: str, **overrides: object) -> dict[str, object]:
+    """Camera settings for an emulator's stream on loopback. The emulator renders in the test
+    process: on a loaded box its frames lag by up to ~2 s (a clean-clone run refused a 1.99 s
+    old frame), so tests that are not about a frozen camera allow LOADED_BOX_TIMEOUT."""
+    return {"emulator_url": url, "max_frame_age_s": LOADED_BOX_TIMEOUT, **overrides}
+
+
 @pytest.fixture
 async def emulator() -> AsyncIterator[Go1Emulator]:
     async with Go1Emulator(port=0) as emu:

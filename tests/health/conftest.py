@@ -12,7 +12,7 @@ from typing import Any
 from robot_driver.go1.course_emulator import CourseEmulator
 from robot_driver.go1.emulated_health import EmulatedHealth
 from server.settings import Settings
-from tests.go1.conftest import loopback_settings
+from tests.go1.conftest import loopback_camera, loopback_settings
 from tests.server.harness import TOKEN, Lab, LiveServer, live_server
 
 COURSE, SEED = "indoor-1", 0
@@ -35,7 +35,7 @@ def emulator_settings(tmp: Path, course: CourseEmulator, **health: Any) -> Setti
         runner={"budget_s": 100.0, "live_fps": 0.0},
         defaults={"backend": "emulator", "method": "scripted"},
         go1=go1_values(course.address[1]),
-        camera={"emulator_url": course.camera_url, "emulator_depth": False},
+        camera=loopback_camera(course.camera_url, emulator_depth=False),
         health=health,
     )
 

@@ -19,7 +19,7 @@ from robot_driver.go1.course_emulator import CourseEmulator
 from server.backends import BackendSpec
 from server.backends.emulator import build_emulator
 from server.settings import Settings
-from tests.go1.conftest import loopback_settings
+from tests.go1.conftest import loopback_camera, loopback_settings
 
 
 @pytest.fixture
@@ -32,7 +32,7 @@ def emulator_settings(course: CourseEmulator, tmp: Path, **camera: object) -> Se
     return Settings(
         data_dir=tmp,
         go1=loopback_settings(course.address[1]).model_dump(mode="json"),
-        camera={"emulator_url": course.camera_url, **camera},
+        camera=loopback_camera(course.camera_url, **camera),
     )
 
 

@@ -36,7 +36,7 @@ from server.events import (
     Subscription,
 )
 from server.settings import Settings
-from tests.go1.conftest import loopback_settings
+from tests.go1.conftest import loopback_camera, loopback_settings
 from tests.server.harness import TOKEN, Lab, live_server, next_event
 from vlmpc_types import Magnitude, Pose, Skill
 
@@ -104,7 +104,7 @@ async def test_an_emulator_episode_ends_by_the_detector_and_the_referee_agrees(
         tmp_path,
         course,
         runner={"success": "detector"},
-        camera={"emulator_url": course.camera_url},
+        camera=loopback_camera(course.camera_url),
     )
     async with live_server(settings, crawl_lab()) as server:
         episode = await server.create(backend="emulator", method="scripted", budget_s=30)
@@ -207,7 +207,7 @@ async def test_an_emulator_episode_in_referee_mode_ends_when_the_referee_says_so
     tmp_path: Path, course: CourseEmulator
 ) -> None:
     settings = service_settings(
-        tmp_path, course, runner={"success": "referee"}, camera={"emulator_url": course.camera_url}
+        tmp_path, course, runner={"success": "referee"}, camera=loopback_camera(course.camera_url)
     )
     async with live_server(settings, crawl_lab()) as server:
         episode = await server.create(backend="emulator", method="scripted", budget_s=30)
