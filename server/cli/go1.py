@@ -154,26 +154,16 @@ def emulate(
 async def _status(settings: Go1Settings, seconds: float) -> None:
     from robot_driver.go1.driver import pose_of
     from robot_driver.go1.link import Go1Link
+    from server.cli.link_status import echo_body, echo_link, watch
 
     link = Go1Link(settings)
-    await link.open(observe=True)
-    try:
-        await link.wait_state(settings.connect_timeout)
-        await asyncio.sleep(seconds)
-        health = link.health()
-        state = link.state
-    finally:
-        await link.close()
-    typer.echo(f"robot {settings.robot_address()[0]}:{settings.robot_address()[1]}: answering")
-    typer.echo(f"  link process       pid {link.pid} on {link.socket_path}")
-    for name, value in health.as_dict().items():
-        typer.echo(f"  {name:18} {value}")
+    health, state = await watch(link, settings.connect_timeout, seconds)
+    host, port = settings.robot_address()
+    echo_link(f"robot {host}:{port}: answering", link, health)
     if state is not None:
-        pose = pose_of(state)
-        typer.echo(f"  pose               x {pose.x:+.3f} y {pose.y:+.3f} yaw {pose.yaw:+.3f}")
-        typer.echo(f"  mode / gait        {state.mode} / {state.gait_type}")
-        typer.echo(f"  battery            {state.bms.soc} %")
-        typer.echo(f"  roll / pitch       {state.imu.rpy[0]:+.3f} / {state.imu.rpy[1]:+.3f} rad")
+        roll, pitch = state.imu.rpy[0], state.imu.rpy[1]
+        mode = f"{state.mode} / {state.gait_type}"
+        echo_body(pose_of(state), mode, f"{state.bms.soc} %", roll, pitch)
 
 
 @go1_app.command("status")

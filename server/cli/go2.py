@@ -159,26 +159,17 @@ async def _status(settings: Go2Settings, seconds: float) -> None:
     from robot_driver.go2.driver import pose_of
     from robot_driver.go2.health import mode_name
     from robot_driver.go2.link import Go2Link
+    from server.cli.link_status import echo_body, echo_link, watch
 
     link = Go2Link(settings)
-    await link.open(observe=True)
-    try:
-        await link.wait_state(settings.connect_timeout)
-        await asyncio.sleep(seconds)  # listen this long for the rates
-        health = link.health()
-        state = link.state
-    finally:
-        await link.close()
-    typer.echo(f"Go2 in DDS domain {settings.domain} on {settings.interface}: answering")
-    typer.echo(f"  link process       pid {link.pid} on {link.socket_path}")
-    for name, value in health.as_dict().items():
-        typer.echo(f"  {name:18} {value}")
+    health, state = await watch(link, settings.connect_timeout, seconds)
+    echo_link(
+        f"Go2 in DDS domain {settings.domain} on {settings.interface}: answering", link, health
+    )
     if state is not None:
-        pose = pose_of(state)
-        typer.echo(f"  pose               x {pose.x:+.3f} y {pose.y:+.3f} yaw {pose.yaw:+.3f}")
-        typer.echo(f"  mode / gait        {mode_name(state.mode)} / {state.gait_type}")
-        typer.echo(f"  battery            {state.soc} % · {state.voltage} V")
-        typer.echo(f"  roll / pitch       {state.rpy[0]:+.3f} / {state.rpy[1]:+.3f} rad")
+        mode = f"{mode_name(state.mode)} / {state.gait_type}"
+        battery = f"{state.soc} % · {state.voltage} V"
+        echo_body(pose_of(state), mode, battery, state.rpy[0], state.rpy[1])
         typer.echo("  camera             colour only (no head depth): offline-rgb")
 
 

@@ -54,3 +54,31 @@ async def test_emulate_serves_its_domain_and_stops_on_ctrl_c(domain: int) -> Non
             process.send_signal(signal.SIGINT)
         code = await asyncio.wait_for(process.wait(), 10.0)
     assert code == 0
+
+
+async def test_status_prints_the_link_health_mode_and_battery(domain: int) -> None:
+    from robot_driver.go2.emulator import Go2Emulator
+
+    async with Go2Emulator(domain):
+        process = await asyncio.create_subprocess_exec(
+            sys.executable,
+            "-m",
+            "server.cli.main",
+            "go2",
+            "status",
+            "--domain",
+            str(domain),
+            "--interface",
+            "lo",
+            "--seconds",
+            "0.5",
+            cwd=ROOT,
+            stdout=asyncio.subprocess.PIPE,
+            stderr=asyncio.subprocess.DEVNULL,
+        )
+        out, _ = await asyncio.wait_for(process.communicate(), 60.0)
+    text = out.decode()
+    assert process.returncode == 0, text
+    assert f"Go2 in DDS domain {domain} on lo: answering" in text
+    assert "link process       pid" in text and "battery            90 %" in text
+    assert "mode / gait" in text and "colour only (no head depth)" in text
