@@ -48,6 +48,12 @@ def loopback_camera(url: str, **overrides: object) -> dict[str, object]:
     return {"emulator_url": url, "max_frame_age_s": LOADED_BOX_TIMEOUT, **overrides}
 
 
+def loopback_health(**overrides: object) -> dict[str, object]:
+    """Health settings for robots on loopback: the pre-flight's camera check allows frames as
+    old as `loopback_camera` does (a clean-clone run refused a 0.63 s old one, limit 0.5 s)."""
+    return {"camera_max_age_s": LOADED_BOX_TIMEOUT, **overrides}
+
+
 @pytest.fixture
 async def emulator() -> AsyncIterator[Go1Emulator]:
     async with Go1Emulator(port=0) as emu:

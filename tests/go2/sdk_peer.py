@@ -91,7 +91,8 @@ class Peer:
         with self.arrived:
             wanted = len(self.samples[topic]) + count
             self.arrived.wait_for(lambda: len(self.samples[topic]) >= wanted, READ_TIMEOUT)
-            got = self.samples[topic][wanted - count :]
+            # more may have come by the time this thread wakes: the `count` asked for
+            got = self.samples[topic][wanted - count : wanted]
         return {"count": len(got), "last": _fields(got[-1]) if got else None}
 
 

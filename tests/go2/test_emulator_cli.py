@@ -58,6 +58,9 @@ async def test_emulate_serves_its_domain_and_stops_on_ctrl_c(domain: int) -> Non
 
 async def test_status_prints_the_link_health_mode_and_battery(domain: int) -> None:
     from robot_driver.go2.emulator import Go2Emulator
+    from robot_driver.go2.settings import Go2Settings
+    from robot_driver.link.process import socket_path_for
+    from tests.go2.test_link_process import stop_link
 
     async with Go2Emulator(domain):
         process = await asyncio.create_subprocess_exec(
@@ -76,7 +79,12 @@ async def test_status_prints_the_link_health_mode_and_battery(domain: int) -> No
             stdout=asyncio.subprocess.PIPE,
             stderr=asyncio.subprocess.DEVNULL,
         )
-        out, _ = await asyncio.wait_for(process.communicate(), 60.0)
+        try:
+            out, _ = await asyncio.wait_for(process.communicate(), 60.0)
+        finally:
+            # the link process `status` started lingers, streaming zero Moves: gone before the
+            # domain is free for the next test
+            await stop_link(socket_path_for(Go2Settings(domain=domain, interface="lo")))
     text = out.decode()
     assert process.returncode == 0, text
     assert f"Go2 in DDS domain {domain} on lo: answering" in text

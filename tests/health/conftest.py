@@ -12,7 +12,7 @@ from typing import Any
 from robot_driver.go1.course_emulator import CourseEmulator
 from robot_driver.go1.emulated_health import EmulatedHealth
 from server.settings import Settings
-from tests.go1.conftest import loopback_camera, loopback_settings
+from tests.go1.conftest import loopback_camera, loopback_health, loopback_settings
 from tests.server.harness import TOKEN, Lab, LiveServer, live_server
 
 COURSE, SEED = "indoor-1", 0
@@ -36,7 +36,7 @@ def emulator_settings(tmp: Path, course: CourseEmulator, **health: Any) -> Setti
         defaults={"backend": "emulator", "method": "scripted"},
         go1=go1_values(course.address[1]),
         camera=loopback_camera(course.camera_url, emulator_depth=False),
-        health=health,
+        health=loopback_health(**health),
     )
 
 

@@ -36,7 +36,7 @@ from server.events import (
     Subscription,
 )
 from server.settings import Settings
-from tests.go1.conftest import loopback_camera, loopback_settings
+from tests.go1.conftest import loopback_camera, loopback_health, loopback_settings
 from tests.server.harness import TOKEN, Lab, live_server, next_event
 from vlmpc_types import Magnitude, Pose, Skill
 
@@ -70,6 +70,7 @@ def service_settings(tmp: Path, course: CourseEmulator, **values: Any) -> Settin
         token=TOKEN,
         go1=go1,
         runner={"live_fps": 0.0, "min_query_interval_s": 0.0, **values.pop("runner", {})},
+        health=loopback_health(),
         **values,
     )
 

@@ -24,7 +24,7 @@ from robot_driver.go1.course_emulator import CourseEmulator
 from robot_driver.sim import robot_model as rm
 from server.courses import with_course_files
 from server.settings import Settings
-from tests.go1.conftest import loopback_camera, loopback_settings
+from tests.go1.conftest import loopback_camera, loopback_health, loopback_settings
 from tests.server.harness import TOKEN, Lab, live_server
 from vlmpc_types import Magnitude, Skill
 
@@ -96,6 +96,7 @@ async def test_on_the_go1_emulator_a_walk_large_stops_at_the_toy(
         go1=loopback_settings(lawn.address[1]).model_dump(mode="json"),
         runner={"success": "detector", "live_fps": 0.0, "min_query_interval_s": 0.0},
         camera=loopback_camera(lawn.camera_url),
+        health=loopback_health(),
     )
     async with live_server(settings, walk_lab()) as server:
         episode = await server.create(backend="emulator", method="scripted", budget_s=30)

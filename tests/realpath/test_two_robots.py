@@ -20,7 +20,7 @@ from planner.base import Decision
 from robot_driver.go1.codec import HighCmd, Mode
 from robot_driver.go1.course_emulator import CourseEmulator
 from server.settings import Settings
-from tests.go1.conftest import loopback_settings
+from tests.go1.conftest import LOADED_BOX_TIMEOUT, loopback_health, loopback_settings
 from tests.realpath.robots import write_emulator_robots
 from tests.server.harness import TOKEN, Lab, live_server
 from vlmpc_types import Magnitude, Skill
@@ -64,7 +64,8 @@ async def test_two_trials_at_once_one_per_robot_and_one_stop_for_both(
         runner={"live_fps": 0.0, "min_query_interval_s": 0.0, "success": "referee"},
         # Both emulators render in this test's process beside the service: on a loaded 2-core
         # box a frame can be 0.55 s old; freshness has its own tests, this one is about two robots.
-        camera={"max_frame_age_s": 2.0},
+        camera={"max_frame_age_s": LOADED_BOX_TIMEOUT},
+        health=loopback_health(),
     )
     # Turning in place for 5 s: still moving when stop-all comes, and never at the toy.
     turn = Decision(Skill.LEFT, Magnitude.LARGE, reasoning="look around", raw=["no Left Large"])

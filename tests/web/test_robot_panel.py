@@ -20,7 +20,7 @@ from playwright.sync_api import Browser, Page, expect
 from robot_driver.go1.course_emulator import CourseEmulator
 from robot_driver.go1.emulated_health import EmulatedHealth
 from server.settings import Settings
-from tests.go1.conftest import loopback_camera
+from tests.go1.conftest import loopback_camera, loopback_health
 from tests.go1.emulate_process import EmulateProcess
 from tests.health.conftest import go1_values
 from tests.web.conftest import (
@@ -87,7 +87,7 @@ def robot_settings(data_dir: Path, port: int, camera_url: str) -> Settings:
         runner={"live_fps": 0.0},
         go1=go1_values(port),
         camera=loopback_camera(camera_url, emulator_depth=False),
-        health={"sample_period_s": 0.5},
+        health=loopback_health(sample_period_s=0.5),
     )
 
 
