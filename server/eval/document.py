@@ -18,6 +18,7 @@ Markdown, CSV and plots from the trials and keeps the provenance and courses it 
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.metadata
 import json
@@ -67,8 +68,11 @@ def _version(package: str) -> str | None:
         return None
 
 
+@functools.cache
 def git_revision() -> str | None:
-    """The checkout's commit (with `-dirty` when it has changes), None outside a git checkout."""
+    """The checkout's commit (with `-dirty` when it has changes), None outside a git checkout.
+    Read once per process: the code it runs does not change, and a sweep's manifest records
+    and its report then name the same revision (two `git` calls less per sweep)."""
     try:
         head = subprocess.run(
             ["git", "-C", str(REPO), "rev-parse", "HEAD"],
