@@ -69,7 +69,10 @@ def test_ten_kill_9_in_a_row_lose_no_committed_step(tmp_path: Path) -> None:
                 episode = client.get(f"/api/episodes/{episode_id}").json()
                 assert episode["state"] == "interrupted", episode["state"]
                 indices = [s["index"] for s in episode["steps"]]
-                assert indices[: len(steps)] == steps, (episode_id, indices, steps)
+                # a headless episode may have committed steps before the watcher joined: the
+                # ones it saw are stored where they were numbered
+                first = steps[0]
+                assert indices[first : first + len(steps)] == steps, (episode_id, indices, steps)
                 assert indices == list(range(len(indices)))
                 assert episode["step_count"] >= len(steps)
                 for step in episode["steps"]:
