@@ -8,7 +8,8 @@ a floor run lies on the ground plane, and a run of other colours is a vertical f
 where its bottom row meets the ground. The face ends where the floor's colour comes back above
 it (the lawn beyond a log), so its top row gives its height: cam_h - d * (ray slope at the top).
 A log or a cushion is judged low enough to climb, a wall or a bush (which reaches the top of
-the image, or the sky) too tall.
+the image, or the sky) too tall. A bush's leaves bulge over its foot, so foliage stands where
+the nearest face on its row meets the floor (`foliage_feet`).
 
 The result is a planar depth image the rest of the planner reads unchanged. What colour cannot
 say: an overhang's underside (a couch or bench seat) meets no floor, so its bottom row put on
@@ -36,8 +37,11 @@ _STRIP_ROWS = 0.12
 _MIN_SHARE = 0.003
 #: hues this close (OpenCV units, 20 deg) are one colour above and below a seat
 _SAME_HUE = 10
-#: reference image height the row counts in the settings are given for (240 rows)
+#: reference image size the row and column counts in the settings are given for (320 x 240)
 _REFERENCE_ROWS = 240
+_REFERENCE_COLUMNS = 320
+#: farther than any face: a pixel that is not one takes no part in the nearest foot
+_NO_FACE = np.float32(1e6)
 
 
 def colour_index(hsv: npt.NDArray[np.uint8]) -> npt.NDArray[np.int32]:
@@ -84,6 +88,8 @@ class ColourEdges:
     cuts: npt.NDArray[np.bool_]
     #: each pixel's hue, median-blurred (OpenCV 0-179)
     hue: npt.NDArray[np.int32]
+    #: saturated enough for its hue to count (`colour_edge_saturation`)
+    coloured: npt.NDArray[np.bool_]
 
 
 def _hue_apart(a: npt.NDArray[np.int32], b: npt.NDArray[np.int32]) -> npt.NDArray[np.int32]:
@@ -107,7 +113,7 @@ def colour_edges(hsv: npt.NDArray[np.uint8], settings: OfflineSettings) -> Colou
     tinted = sat >= settings.colour_edge_tint
     cuts = hues.copy()
     cuts[1:] |= (grey[1:] & tinted[:-1]) | (tinted[1:] & grey[:-1])
-    return ColourEdges(hues, cuts, hue)
+    return ColourEdges(hues, cuts, hue, coloured)
 
 
 def standing_runs(
@@ -176,6 +182,32 @@ def _under_a_band(
     return (top > 0) & (e >= 1) & (t - e <= thickest) & same & other[over, cols]
 
 
+def foliage_feet(
+    ahead: npt.NDArray[np.float32],
+    standing: npt.NDArray[np.bool_],
+    bottom: npt.NDArray[np.intp],
+    edges: ColourEdges,
+    settings: OfflineSettings,
+    columns: int,
+) -> npt.NDArray[np.float32]:
+    """Per pixel, how far ahead its face stands: `ahead` (where its run meets the floor), and
+    for foliage (a run whose bottom pixel is a saturated hue in `colour_foliage_hues`) the
+    nearest such place of a face on its row within `colour_foliage_columns`. A bush's leaves
+    bulge, so its silhouette rises towards its sides, and there the run meets the ground far
+    behind the bush's front: a round bush read column by column is a wedge pointing away, and
+    a gap beside it looks wider than it is. `columns` is the full image's width."""
+    wide = settings.colour_foliage_columns * columns / _REFERENCE_COLUMNS / settings.depth_stride
+    kernel = 2 * (round(wide) // 2) + 1
+    if kernel <= 1:
+        return ahead
+    faces = np.asarray(np.where(standing, ahead, _NO_FACE), dtype=np.float32)
+    nearest = cv2.erode(faces, np.ones((1, kernel), np.uint8))  # the row's minimum, exact
+    low, high = settings.colour_foliage_hues
+    green = (edges.hue >= low) & (edges.hue <= high) & edges.coloured
+    foliage = standing & green[bottom, np.arange(bottom.shape[1])[None, :]]
+    return np.asarray(np.where(foliage, np.minimum(ahead, nearest), ahead), dtype=np.float32)
+
+
 def floor_depth(
     rgb: npt.NDArray[np.uint8],
     camera: tuple[float, float, float, float, float, float],
@@ -215,7 +247,8 @@ def depth_from_colour(
     ground = np.where(down > 1e-3, cam_h / np.maximum(down, 1e-3), 0.0).astype(np.float32)
     ground[ground * forward > settings.max_range] = 0.0
     # a face stands at the forward distance where its run meets the floor
-    ahead = (ground * forward)[bottom]
+    feet = np.asarray((ground * forward)[bottom], dtype=np.float32)
+    ahead = foliage_feet(feet, standing, bottom, edges, settings, cols)
     face = ahead / np.maximum(forward, 1e-3)[:, None]
     depth = np.where(standing, face, np.where(floor, ground[:, None], 0.0))
     return np.asarray(np.repeat(depth, step, axis=1)[:, :cols], dtype=np.float32)

@@ -130,6 +130,18 @@ class OfflineSettings(DecisionSettings):
         "is a band at most this many rows (at 240) thick with the run's own hue again above it: "
         "a bench seat before a hedge, which goes on behind it (0: off).",
     )
+    colour_foliage_columns: int = Field(
+        default=42,
+        ge=0,
+        description="Without depth, a face of foliage's green stands at the nearest place "
+        "where a face on its row meets the floor within this many columns (at 320 wide): a "
+        "bush's leaves bulge, so at its sides its run meets the ground far behind its front "
+        "(0: off).",
+    )
+    colour_foliage_hues: tuple[int, int] = Field(
+        default=(30, 90),
+        description="Without depth, the hues (OpenCV 0-179) of foliage: yellow-green to green.",
+    )
     colour_climbable_height: float = Field(
         default=0.2,
         gt=0,

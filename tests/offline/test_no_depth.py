@@ -149,3 +149,30 @@ def test_from_colour_a_stopped_walk_is_felt_as_an_overhang_then_as_something_low
     assert felt(True, walk, crawl, climb) is CellKind.BLOCKED
     assert felt(False, walk) is CellKind.CLIMB
     assert felt(False, walk, climb) is CellKind.BLOCKED
+
+
+def test_a_round_bush_stands_where_its_front_meets_the_floor_without_depth() -> None:
+    """A bush's leaves bulge: beside its front its sides stand over the ground (here a green
+    box 0.15 m up, 0.8 m wide, around a 0.4 m wide one on the floor), so a column there meets
+    the floor far behind the bush's front (1.9 m for 1.0 m). Foliage stands at the nearest
+    foot of a face on its row (`colour_foliage_columns`); a brown thing of that shape, or the
+    bush with the setting off, is read column by column."""
+    camera = syn.intrinsics()
+    model = camera_model(camera, (camera.height_px, camera.width), NO_DEPTH)
+    side = round(camera.cx - camera.fx * 0.24)  # 0.24 m left of the middle, at 1 m
+    for rgb, setting, at_front in (
+        (GREEN, NO_DEPTH, True),
+        (GREEN, OfflineSettings(use_depth=False, colour_foliage_columns=0), False),
+        (syn.Box(0, 0, 0, 0, 0, 0).rgb, NO_DEPTH, False),
+    ):
+        front = syn.Box(1.0, 1.4, -0.2, 0.2, 0.0, 0.8, rgb)
+        sides = syn.Box(1.0, 1.4, -0.4, 0.4, 0.15, 0.8, rgb)
+        image, depth = syn.render([front, sides], camera)
+        judged = floor_depth(image, model, setting)
+        rows = np.flatnonzero(np.all(image[:, side] == rgb, axis=1))
+        rows = rows[depth[rows, side] < 1.1]  # the side's front face, below the horizon
+        assert rows.size > 5
+        placed = judged[rows, side]
+        assert bool(np.all(np.abs(placed - depth[rows, side]) < 0.1)) is at_front, placed
+        if not at_front:
+            assert float(np.median(placed)) > 1.5
