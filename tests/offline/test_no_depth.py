@@ -19,6 +19,7 @@ from vlmpc_types import Magnitude, Pose, Skill
 NO_DEPTH = OfflineSettings(use_depth=False)
 FIRST = StepOutcome(None, None, None, None, None, None)
 GREEN = (40, 140, 40)
+BROWN = (140, 110, 80)
 
 
 def _judge(boxes: list[syn.Box]) -> Scene:
@@ -163,7 +164,7 @@ def test_a_round_bush_stands_where_its_front_meets_the_floor_without_depth() -> 
     for rgb, setting, at_front in (
         (GREEN, NO_DEPTH, True),
         (GREEN, OfflineSettings(use_depth=False, colour_foliage_columns=0), False),
-        (syn.Box(0, 0, 0, 0, 0, 0).rgb, NO_DEPTH, False),
+        (BROWN, NO_DEPTH, False),
     ):
         front = syn.Box(1.0, 1.4, -0.2, 0.2, 0.0, 0.8, rgb)
         sides = syn.Box(1.0, 1.4, -0.4, 0.4, 0.15, 0.8, rgb)
