@@ -145,41 +145,47 @@ def standing_runs(
     above[1:] = other[:-1]
     cut_below = np.zeros_like(edges.cuts)
     cut_below[:-1] = edges.cuts[1:]
-    r = np.arange(rows)[:, None]
+    # row numbers fit int16; the running minimum and maximum below are the slow part
+    r = np.arange(rows, dtype=np.int16)[:, None]
     on_floor = other & ~below
     # a pixel's run starts at the first run start at or below it, and ends at the last end
     # at or above it
-    starts = np.where(on_floor | (other & cut_below), r, rows)
-    bottom = np.minimum(np.minimum.accumulate(starts[::-1], axis=0)[::-1], rows - 1)
-    ends = np.where(other & (~above | edges.cuts), r, -1)
+    starts = np.where(on_floor | (other & cut_below), r, np.int16(rows))
+    bottom = np.minimum(np.minimum.accumulate(starts[::-1], axis=0)[::-1], np.int16(rows - 1))
+    ends = np.where(other & (~above | edges.cuts), r, np.int16(-1))
     top = np.maximum.accumulate(ends, axis=0)
     cols = np.arange(floor.shape[1])[None, :]
     meets = on_floor[bottom, cols]
     capped = (edges.hues & above)[np.maximum(top, 0), cols] & (top > 0)
     unsure = capped & (top >= horizon - settings.colour_horizon_rows * scale)
-    if settings.colour_seat_rows > 0:
-        unsure &= ~_under_a_band(top, other, edges, settings.colour_seat_rows * scale)
+    if settings.colour_seat_rows > 0 and unsure.any():
+        unsure[unsure] = ~_under_a_band(
+            np.nonzero(unsure), top, other, edges, settings.colour_seat_rows * scale
+        )
     return other & meets & ~unsure, np.asarray(bottom, dtype=np.intp)
 
 
 def _under_a_band(
-    top: npt.NDArray[np.intp],
+    at: tuple[npt.NDArray[np.intp], ...],
+    top: npt.NDArray[np.int16],
     other: npt.NDArray[np.bool_],
     edges: ColourEdges,
     thickest: float,
 ) -> npt.NDArray[np.bool_]:
-    """Per pixel: does its run's top meet a band of another colour at most `thickest` rows
-    thick, with a non-floor colour of the run's own hue above the band?"""
-    rows, width = top.shape
-    cols = np.arange(width)[None, :]
-    r = np.arange(rows)[:, None]
+    """For the pixels `at` (rows, columns): does its run's top meet a band of another colour
+    at most `thickest` rows thick, with a non-floor colour of the run's own hue above the
+    band?"""
+    rows = top.shape[0]
+    r = np.arange(rows, dtype=np.int16)[:, None]
     # the band above the run's top row t spans rows e..t-1, e the last edge above t
-    last_edge = np.maximum.accumulate(np.where(edges.cuts, r, -1), axis=0)
-    t = np.clip(top, 1, rows - 1)
-    e = last_edge[t - 1, cols]
+    last_edge = np.maximum.accumulate(np.where(edges.cuts, r, np.int16(-1)), axis=0)
+    cols = at[1]
+    run_top = top[at].astype(np.intp)
+    t = np.clip(run_top, 1, rows - 1)
+    e = last_edge[t - 1, cols].astype(np.intp)
     over = np.maximum(e - 1, 0)
     same = _hue_apart(edges.hue[over, cols], edges.hue[t, cols]) < _SAME_HUE
-    return (top > 0) & (e >= 1) & (t - e <= thickest) & same & other[over, cols]
+    return np.asarray((run_top > 0) & (e >= 1) & (t - e <= thickest) & same & other[over, cols])
 
 
 def foliage_feet(
