@@ -5,10 +5,11 @@ are fed to one planner in turn, with a moving pose so the progress tracker and s
 do their full work; at 320x240 also with the depth image withheld (`offline-rgb`, heights
 judged from colour). Prints p50/p99/max per resolution and one JSON object on the last line.
 `--sim COURSE` also replays a MuJoCo episode of that course (320x240 head frames, the map
-filling as it goes).
+filling as it goes); with `--no-depth` that episode is the colour-only planner's, recorded and
+replayed without the depth image (real frames hold more colour edges than the synthetic ones).
 Aim (issue 6): p99 <= 20 ms at 320x240. Never fails on timing.
 
-    .venv/bin/python bench/offline_planner.py [--steps 300] [--sim indoor-1 ...]
+    .venv/bin/python bench/offline_planner.py [--steps 300] [--sim indoor-1 ...] [--no-depth]
 """
 
 from __future__ import annotations
@@ -81,12 +82,19 @@ def figures_of(times: list[float]) -> dict[str, float]:
     }
 
 
-async def record(course: str, seed: int) -> list[tuple[Observation, ExecutionResult]]:
+def sim_settings(depth: bool) -> OfflineSettings | None:
+    """The planner's settings for sim episodes: defaults, or the depth image withheld."""
+    return None if depth else OfflineSettings(use_depth=False)
+
+
+async def record(
+    course: str, seed: int, depth: bool = True
+) -> list[tuple[Observation, ExecutionResult]]:
     """One episode of the planner in the sim: each observation and the result that followed."""
     from robot_driver.sim import SimRobot
 
     table = load_skill_table("paper")
-    planner = OfflinePlanner()
+    planner = OfflinePlanner(sim_settings(depth))
     steps: list[tuple[Observation, ExecutionResult]] = []
     seconds = 0.0
     async with SimRobot(course, seed=seed) as robot:
@@ -103,9 +111,11 @@ async def record(course: str, seed: int) -> list[tuple[Observation, ExecutionRes
     return steps
 
 
-def replay(steps: list[tuple[Observation, ExecutionResult]], rounds: int) -> dict[str, float]:
+def replay(
+    steps: list[tuple[Observation, ExecutionResult]], rounds: int, depth: bool = True
+) -> dict[str, float]:
     """Decision times over `rounds` replays of a recorded episode (same decisions each time)."""
-    planner = OfflinePlanner()
+    planner = OfflinePlanner(sim_settings(depth))
     times = []
     for _ in range(rounds):
         planner.reset()
@@ -121,6 +131,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--sim", action="append", default=[], help="also replay this course")
+    parser.add_argument(
+        "--no-depth", action="store_true", help="the sim episodes without depth (offline-rgb)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=100, help="the sim episodes' seed (a tuning seed: 100)"
+    )
     args = parser.parse_args()
     results: dict[str, dict[str, float]] = {}
     for width, height, depth in ((320, 240, True), (640, 480, True), (320, 240, False)):
@@ -133,12 +149,14 @@ def main() -> None:
             f"over {args.steps} steps (thread CPU time p50 {figures['cpu_p50_ms']:.2f} ms, "
             f"p99 {figures['cpu_p99_ms']:.2f} ms)"
         )
+    depth = not args.no_depth
     for course in args.sim:
-        steps = asyncio.run(record(course, 0))
-        figures = replay(steps, max(1, args.steps // len(steps)))
-        results[f"sim {course}"] = figures
+        steps = asyncio.run(record(course, args.seed, depth))
+        figures = replay(steps, max(1, args.steps // len(steps)), depth)
+        name = f"sim {course}" + ("" if depth else " no depth")
+        results[name] = figures
         print(
-            f"sim {course} seed 0 ({len(steps)} steps): decide p50 {figures['p50_ms']:.2f} ms, "
+            f"{name} seed {args.seed} ({len(steps)} steps): decide p50 {figures['p50_ms']:.2f} ms, "
             f"p99 {figures['p99_ms']:.2f} ms, max {figures['max_ms']:.2f} ms"
         )
     target = results["320x240"]["p99_ms"]
